@@ -67,9 +67,11 @@ def test_json_shape_and_budget_on_the_benchmark(capsys):
 
 @pytest.mark.parametrize("seed", [0, 1])
 def test_default_drive_budget_agrees_with_the_analytic_one(seed, capsys):
-    """The default drive (its PES and torque noise), vsme's design: each source alone,
-    8 records, within 5 % of the Lyapunov budget; the interval holds the analytic total."""
-    out = follow_json("--seed", str(seed), capsys=capsys)
+    """The default drive (its PES and torque noise), vsme's design, on the exact linear
+    loop: each source alone, 8 records, within 5 % of the Lyapunov budget; the interval
+    holds the analytic total."""
+    out = follow_json("--seed", str(seed), "--engine", "linear", capsys=capsys)
+    assert out["engine"] == "linear"
     (c,) = out["cases"]
     assert c["status"] == "ok" and c["records"] == 8
     for name, v in c["budget"].items():
@@ -77,6 +79,25 @@ def test_default_drive_budget_agrees_with_the_analytic_one(seed, capsys):
     lo, hi = c["interval_pct"]
     assert lo < c["three_sigma_pct"] < hi
     assert lo < c["budget"]["total"]["analytic_pct"] < hi
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_seek_engine_budget_agrees_with_the_analytic_one(seed, capsys):
+    """The same on the seek engine (the default): each source alone (exact converters)
+    within 5 % of the Lyapunov budget, the quantisers' share measured (no analytic
+    value), and the whole without that share within 5 % of the analytic total."""
+    out = follow_json("--seed", str(seed), capsys=capsys)
+    assert out["engine"] == "seek"
+    (c,) = out["cases"]
+    assert c["status"] == "ok" and c["records"] == 8
+    b = c["budget"]
+    assert set(b) == {"pes_noise", "torque_noise", "quantisers", "total"}
+    for name in ("pes_noise", "torque_noise"):
+        assert b[name]["simulated_pct"] == pytest.approx(b[name]["analytic_pct"], rel=0.05), name
+    q = b["quantisers"]
+    assert q["analytic_pct"] is None and q["simulated_pct"] > 0.0
+    rest = (b["total"]["simulated_pct"] ** 2 - q["simulated_pct"] ** 2) ** 0.5
+    assert rest == pytest.approx(b["total"]["analytic_pct"], rel=0.05)
 
 
 def test_vsme_generator_interval_holds_the_benchmark_value():

@@ -11,6 +11,7 @@ from typing import Any
 from .._errors import ParameterError
 from .._paths import output_file
 from .._validate import shorten
+from ..config.follow import FOLLOW_ENGINES as ENGINES
 from .seek_cmd import MAX_SEED
 
 __all__ = ["register", "run", "follow_results"]
@@ -29,7 +30,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=None, help="seed of the disturbances (default: [disturbance] seed)")
     p.add_argument("--generator", default=None, help="vsme or benchmark (default: [disturbance] generator)")
     p.add_argument("--estimator", default="vsme", help="vsme's design of the VCM stage: conventional or vsme")
-    p.add_argument("--law", default=None, help="eq41 or eq42 (default: the config's [vsm] law)")
+    p.add_argument("--law", default=None, help="eq41, eq42 or none (the integral observer without the "
+                                               "discontinuous term; default: the config's [vsm] law)")
+    p.add_argument("--engine", default=None, help="seek (the simulated drive: discontinuous term, quantisers, "
+                                                  "friction), linear (the exact lifted linear loop) or auto "
+                                                  "(default: [follow] engine)")
     p.add_argument("--temperature", default=None, help="normal or special (default: [drive] temperature)")
     p.add_argument("--no-budget", action="store_true", help="skip the budget (each source alone, analytic)")
     p.add_argument("--spectrum", action="store_true", help="add the PES amplitude spectrum (Welch) to --json")
@@ -50,8 +55,11 @@ def _check(args: argparse.Namespace) -> None:
         raise ParameterError("--generator", f"must be vsme or benchmark, got {shorten(args.generator)}")
     if args.estimator not in ("conventional", "vsme"):
         raise ParameterError("--estimator", f"must be conventional or vsme, got {shorten(args.estimator)}")
-    if args.law is not None and args.law not in ("eq41", "eq42"):
-        raise ParameterError("--law", f"must be eq41 or eq42, got {shorten(args.law)}")
+    if args.law is not None and args.law not in ("eq41", "eq42", "none"):
+        raise ParameterError("--law", f"must be eq41, eq42 or none, got {shorten(args.law)}")
+    if args.engine is not None and args.engine not in ENGINES:
+        raise ParameterError("--engine", f"must be {', '.join(ENGINES[:-1])} or {ENGINES[-1]}, got "
+                                         f"{shorten(args.engine)}")
     if args.temperature is not None and args.temperature not in ("normal", "special"):
         raise ParameterError("--temperature", f"must be normal or special, got {shorten(args.temperature)}")
     for c in args.case or []:
@@ -65,7 +73,7 @@ def _check(args: argparse.Namespace) -> None:
 def follow_results(args: argparse.Namespace) -> dict[str, Any]:
     """Run what the arguments describe; the JSON-ready result."""
     from ..config.loader import load_config
-    from ..simulate.follow import run_follow
+    from ..simulate.follow import run_follow, run_sets
     from ..simulate.follow_system import FollowSystem
 
     cfg = load_config(args.config)
@@ -76,14 +84,15 @@ def follow_results(args: argparse.Namespace) -> dict[str, Any]:
         over["seed"] = args.seed
     if over:
         cfg = cfg.with_overrides(disturbance=over)
-    if args.records is not None:
-        cfg = cfg.with_overrides(follow={"records": args.records})
+    follow = {k: v for k, v in (("records", args.records), ("engine", args.engine)) if v is not None}
+    if follow:
+        cfg = cfg.with_overrides(follow=follow)
     fs = FollowSystem.from_config(cfg, estimator=args.estimator, law=args.law, temperature=args.temperature)
     cases = args.case
     if cases is not None and max(cases) > len(fs.cases):
         raise ParameterError("--case", f"the configuration has {len(fs.cases)} case(s), got {max(cases)}")
     n_cases = len(cases) if cases is not None else len(fs.cases)
-    sets = 1 + (0 if args.no_budget else len(fs.disturbances.names))
+    sets = len(run_sets(fs, not args.no_budget))
     from tqdm import tqdm
 
     with tqdm(total=fs.settings.records * sets * n_cases, unit="run", dynamic_ncols=True, file=sys.stderr,
@@ -91,8 +100,9 @@ def follow_results(args: argparse.Namespace) -> dict[str, Any]:
         res = run_follow(fs, cases, budget=not args.no_budget, spectrum=args.spectrum, margins=args.margins,
                          progress=bar.update)
     result = {
-        "config": args.config, "controller": fs.kind,
+        "config": args.config, "controller": fs.kind, "engine": fs.engine,
         "estimator": args.estimator if fs.kind == "vsme" else None,
+        "law": fs.seek.vsm.law if fs.seek is not None else None,
         "generator": fs.disturbances.generator, "seed": fs.disturbances.seed,
         "records": fs.settings.records, "duration_s": fs.settings.duration_s, "settle_s": fs.settings.settle_s,
         "plant_step_s": fs.dt, "sources": fs.disturbances.names,
@@ -110,7 +120,7 @@ def _fmt(x: float | None, spec: str = ".3f") -> str:
 
 
 def _table(out: dict[str, Any]) -> str:
-    lines = [f"track following: {out['controller']} controller, generator {out['generator']} (seed {out['seed']}), "
+    lines = [f"track following: {out['controller']} controller on the {out['engine']} engine, generator {out['generator']} (seed {out['seed']}), "
              f"{out['records']} record(s) of {out['duration_s']:g} s (first {out['settle_s']:g} s dropped)",
              f"{'case':>4}  {'name':<14}{'status':<10}{'3sigma %':>9}  {'95 % interval':<17}{'PES 3sigma %':>12}"
              f"{'PZT stroke nm':>15}{'peak u':>11}"]

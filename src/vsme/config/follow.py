@@ -12,8 +12,11 @@ from __future__ import annotations
 
 from .keys import Key, Section, choice, integer, number, numbers, table
 
-__all__ = ["FOLLOW", "CASES", "SECONDARY", "CONTROLLER", "CONTROLLER_MATRICES", "DISTURBANCE", "RRO",
+__all__ = ["FOLLOW_ENGINES", "FOLLOW", "CASES", "SECONDARY", "CONTROLLER", "CONTROLLER_MATRICES", "DISTURBANCE", "RRO",
            "SHAPED_NOISE", "FAN", "WINDAGE", "strings"]
+
+#: ``[follow] engine``: what runs the records (:mod:`vsme.simulate.follow_engine`).
+FOLLOW_ENGINES = ("auto", "seek", "linear")
 
 _BIG = 1e300  # polynomial coefficients in physical units (s in rad/s)
 
@@ -33,6 +36,10 @@ FOLLOW: Section = {
     "records": integer(8, "independent records (vsme's generator): the 3-sigma's interval", lo=1, hi=4096),
     "diverge_tracks": number(10.0, "head position error beyond which a record is declared diverged (tracks)",
                              lo=0, lo_open=True),
+    "engine": choice("auto", "seek: the records on the seek engine (the estimator's discontinuous term, quantisers, "
+                             "DAC saturation, sliding pivot friction; a single-stage drive under vsme's design); "
+                             "linear: the exact lifted linear loop; auto: seek wherever it can run the loop",
+                     FOLLOW_ENGINES),
 }
 
 _FACTOR = {"lo": 0.0, "lo_open": True, "hi": 10.0}

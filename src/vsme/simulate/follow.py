@@ -26,11 +26,12 @@ from numpy.typing import NDArray
 
 from .._errors import ParameterError
 from ..plant.secondary import Case
-from .disturbance_gen import MAX_RECORD_VALUES, record_window
-from .follow_run import STATUS, RecordStats, record_inputs, run_record
+from .disturbance_gen import MAX_RECORD_VALUES, generate, record_window
+from .follow_engine import case_seek_system, engine_record
+from .follow_run import STATUS, RecordStats, frame_inputs, run_record
 from .follow_system import FollowSystem
 
-__all__ = ["CaseResult", "run_follow", "case_limits", "interval"]
+__all__ = ["CaseResult", "run_follow", "run_sets", "case_limits", "interval", "QUANTISERS"]
 
 Array = NDArray[np.float64]
 
@@ -126,6 +127,24 @@ def _finite(x: float | None) -> float | None:
     return float(x) if (x is not None and math.isfinite(x)) else None
 
 
+#: The budget's row of the DAC and PES quantisers (the seek engine only).
+QUANTISERS = "quantisers"
+
+
+def run_sets(fs: FollowSystem, budget: bool) -> list[tuple[tuple[str, ...] | None, bool]]:
+    """The runs of one record: ``(sources or None for all, exact converters)``. The
+    budget runs each source alone; on the seek engine alone with exact converters (so
+    that the sources' shares add up as the analytic budget's do) and once more all
+    together with exact converters (the quantisers' share, :data:`QUANTISERS`)."""
+    sets: list[tuple[tuple[str, ...] | None, bool]] = [(None, False)]
+    if budget:
+        seek = fs.engine == "seek"
+        sets += [((n,), seek) for n in fs.disturbances.names]
+        if seek:
+            sets.append((None, True))
+    return sets
+
+
 def run_follow(fs: FollowSystem, cases: Sequence[int] | None = None, *, records: int | None = None,
                budget: bool = True, spectrum: bool = False, margins: bool = False,
                progress: Callable[[int], None] | None = None) -> list[CaseResult]:
@@ -157,19 +176,30 @@ def run_follow(fs: FollowSystem, cases: Sequence[int] | None = None, *, records:
         raise ParameterError("follow.duration_s", f"a record of {window.n_fine} plant steps is more than "
                                                   f"{MAX_RECORD_VALUES} (shorten duration_s or lower substeps)")
     chosen = [fs.cases[c - 1] for c in idx]
-    loops = [fs.loop(c) for c in chosen]
+    engine = fs.engine
+    loops = [fs.loop(c) for c in chosen] if engine == "linear" else []
+    systems = {exact: [case_seek_system(fs, c, exact_converters=exact) for c in chosen]
+               for exact in ((False, True) if (engine == "seek" and budget) else (False,))} if engine == "seek" else {}
     limits = [case_limits(fs, c) for c in chosen]
-    sets: list[tuple[str, ...] | None] = [None] + ([(n,) for n in fs.disturbances.names] if budget else [])
+    sets = run_sets(fs, budget)
     full: list[list[RecordStats]] = [[] for _ in chosen]
+    exact_var: list[list[float]] = [[] for _ in chosen]
     alone: list[dict[str, list[float]]] = [{} for _ in chosen]
     for rec in range(R):
-        for srcs in sets:
-            W = record_inputs(fs.disturbances, window, fs.dt, fs.per_frame, rec, srcs)
-            for i, lp in enumerate(loops):
-                st = run_record(lp, W, window, track_rad=fs.track_rad, diverge_tracks=fs.settings.diverge_tracks,
-                                limits=limits[i])
-                if srcs is None:
+        for srcs, exact in sets:
+            fi = generate(fs.disturbances, window, fs.dt, fs.per_frame, record=rec, sources=srcs)
+            W = frame_inputs(fi, window, fs.per_frame) if engine == "linear" else None
+            for i in range(len(chosen)):
+                if W is not None:
+                    st = run_record(loops[i], W, window, track_rad=fs.track_rad,
+                                    diverge_tracks=fs.settings.diverge_tracks, limits=limits[i])
+                else:
+                    st = engine_record(systems[exact][i], fi, window, substeps=fs.settings.substeps, record=rec,
+                                       diverge_tracks=fs.settings.diverge_tracks)
+                if srcs is None and not exact:
                     full[i].append(st)
+                elif srcs is None:
+                    exact_var[i].append(st.error_var)
                 else:
                     alone[i].setdefault(srcs[0], []).append(st.error_var)
                 if progress is not None:
@@ -195,6 +225,13 @@ def run_follow(fs: FollowSystem, cases: Sequence[int] | None = None, *, records:
             for name in fs.disturbances.names:
                 res.budget[name] = {"simulated_pct": fs.three_sigma_pct(float(np.mean(alone[i][name]))),
                                     "analytic_pct": ana[name].three_sigma_pct(tr)}
+            if exact_var[i]:
+                # the converters' share: the whole record against the same sequences
+                # with exact converters (their quantisation is not white noise at a few
+                # LSB: no analytic value is claimed)
+                ex = float(np.mean(exact_var[i]))
+                res.budget[QUANTISERS] = {"simulated_pct": fs.three_sigma_pct(max(err_var - ex, 0.0)),
+                                          "analytic_pct": None}
             res.budget["total"] = {"simulated_pct": res.three_sigma_pct,
                                    "analytic_pct": ana["total"].three_sigma_pct(tr)}
         if spectrum and status == "ok":

@@ -41,13 +41,14 @@ STAGES = ("all", "secondary", "vcm")
 
 @dataclass(frozen=True)
 class FollowSettings:
-    """The ``[follow]`` section: record length, dropped transient, plant steps, records."""
+    """The ``[follow]`` section: record length, dropped transient, plant steps, records, engine."""
 
     duration_s: float = 0.2
     settle_s: float = 0.02
     substeps: int = 10
     records: int = 8
     diverge_tracks: float = 10.0
+    engine: str = "auto"
 
     @classmethod
     def from_config(cls, cfg: Config) -> FollowSettings:
@@ -56,7 +57,7 @@ class FollowSettings:
         if f.settle_s >= f.duration_s:
             raise ConfigError("follow.settle_s", f"must be less than duration_s ({f.duration_s:g} s), got "
                                                  f"{f.settle_s:g}")
-        return cls(f.duration_s, f.settle_s, f.substeps, f.records, f.diverge_tracks)
+        return cls(f.duration_s, f.settle_s, f.substeps, f.records, f.diverge_tracks, f.engine)
 
 
 @dataclass(frozen=True, eq=False)
@@ -115,7 +116,9 @@ class FollowSystem:
                 raise ConfigError(exc.name, exc.reason) from None
         Ts = 1.0 / cfg.drive.sampling_hz
         dist = Disturbances.from_config(cfg, drive)
-        return cls(drive, secondary, cases, dist, controller, seek, settings, Ts, int(cfg.drive.multirate))
+        fs = cls(drive, secondary, cases, dist, controller, seek, settings, Ts, int(cfg.drive.multirate))
+        fs.engine  # noqa: B018  (an engine = "seek" the loop cannot run is an error naming the key)
+        return fs
 
     def replace(self, **changes: object) -> FollowSystem:
         """A copy with some fields changed."""
@@ -126,6 +129,14 @@ class FollowSystem:
     def kind(self) -> str:
         """``vsme`` or ``user``: who designed the VCM stage."""
         return "vsme" if self.seek is not None else "user"
+
+    @property
+    def engine(self) -> str:
+        """``seek`` or ``linear``: what runs the records (``[follow] engine``,
+        :func:`vsme.simulate.follow_engine.resolve_engine`)."""
+        from .follow_engine import resolve_engine
+
+        return resolve_engine(self)
 
     @property
     def per_frame(self) -> int:
