@@ -178,6 +178,8 @@ BAD = [
     (["follow", "--generator", "mt19937"], "--generator"),
     (["follow", "--estimator", "kalman"], "--estimator"),
     (["follow", "--law", "eq43"], "--law"),
+    (["follow", "--engine", "lanes"], "--engine"),
+    (["follow", BENCH, "--engine", "seek"], "follow.engine"),
     (["follow", "--temperature", "hot"], "--temperature"),
     (["follow", "--case", "0"], "--case"),
     (["follow", "--case", "2"], "--case"),
@@ -202,6 +204,8 @@ def test_bad_follow_input_exit_2_one_line(argv, key):
     ("[follow]\nduration_s = 0.1\nsettle_s = 0.2\n", "follow.settle_s"),
     ("[follow]\nduration_s = 90.0\nsubsteps = 1000\n", "follow.duration_s"),
     ("[follow]\nrecords = 0\n", "follow.records"),
+    ('[follow]\nengine = "fast"\n', "follow.engine"),
+    ("[follow]\nduration_s = 30.0\n", "follow.duration_s"),
 ])
 def test_bad_follow_config_exit_2_one_line(tmp_path, body, key):
     cfg = tmp_path / "c.toml"

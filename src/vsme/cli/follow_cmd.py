@@ -120,7 +120,8 @@ def _fmt(x: float | None, spec: str = ".3f") -> str:
 
 
 def _table(out: dict[str, Any]) -> str:
-    lines = [f"track following: {out['controller']} controller on the {out['engine']} engine, generator {out['generator']} (seed {out['seed']}), "
+    lines = [f"track following: {out['controller']} controller on the {out['engine']} engine, generator "
+             f"{out['generator']} (seed {out['seed']}), "
              f"{out['records']} record(s) of {out['duration_s']:g} s (first {out['settle_s']:g} s dropped)",
              f"{'case':>4}  {'name':<14}{'status':<10}{'3sigma %':>9}  {'95 % interval':<17}{'PES 3sigma %':>12}"
              f"{'PZT stroke nm':>15}{'peak u':>11}"]

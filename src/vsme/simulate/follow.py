@@ -27,7 +27,7 @@ from numpy.typing import NDArray
 from .._errors import ParameterError
 from ..plant.secondary import Case
 from .disturbance_gen import MAX_RECORD_VALUES, generate, record_window
-from .follow_engine import case_seek_system, engine_record
+from .follow_engine import MAX_ENGINE_UPDATES, case_seek_system, engine_record
 from .follow_run import STATUS, RecordStats, frame_inputs, run_record
 from .follow_system import FollowSystem
 
@@ -177,6 +177,10 @@ def run_follow(fs: FollowSystem, cases: Sequence[int] | None = None, *, records:
                                                   f"{MAX_RECORD_VALUES} (shorten duration_s or lower substeps)")
     chosen = [fs.cases[c - 1] for c in idx]
     engine = fs.engine
+    if engine == "seek" and window.n_frames * fs.r > MAX_ENGINE_UPDATES:
+        raise ParameterError("follow.duration_s", f"a record of {window.n_frames * fs.r} control updates is more "
+                                                  f"than the {MAX_ENGINE_UPDATES} the seek engine records (shorten "
+                                                  f"duration_s, or engine = \"linear\")")
     loops = [fs.loop(c) for c in chosen] if engine == "linear" else []
     systems = {exact: [case_seek_system(fs, c, exact_converters=exact) for c in chosen]
                for exact in ((False, True) if (engine == "seek" and budget) else (False,))} if engine == "seek" else {}

@@ -54,7 +54,7 @@ if TYPE_CHECKING:
     from .follow_system import FollowSystem
     from .system import SeekSystem
 
-__all__ = ["engine_record", "engine_reason", "resolve_engine", "case_seek_system", "ENGINES", "EXACT_BITS"]
+__all__ = ["engine_record", "engine_reason", "resolve_engine", "case_seek_system", "ENGINES", "EXACT_BITS", "MAX_ENGINE_UPDATES"]
 
 Array = NDArray[np.float64]
 
@@ -85,6 +85,10 @@ def resolve_engine(fs: FollowSystem) -> str:
         return "linear" if why else "seek"
     return asked
 
+
+#: Most control updates of one record on the seek engine (its trajectory, ten channels
+#: of float64, is 84 MB at this length: 23 s of the preset).
+MAX_ENGINE_UPDATES = 1 << 20
 
 #: Converter resolution of a run "with exact converters" (the schema's finest: a DAC
 #: step of 2 full scale / 2**32, far below every disturbance).
