@@ -48,6 +48,7 @@ quick_ablation_seeks = 40
 quick_sensitivity_seeks = 72
 quick_sensitivity_damping_seeks = 40
 strip_seeks = 4
+quick_follow_records = 2
 """
 
 
@@ -154,7 +155,8 @@ REPORT = ["fig04_open_loop", "fig05_sinusoid_500_position", "fig06_sinusoid_500_
           "fig07_sinusoid_5000_position", "fig07b_sinusoid_5000_estimation", "fig08_seek8_position",
           "fig09_seek8_estimation", "fig10_symptom", "fig11_random_conventional", "fig12_random_vsme",
           "random_offtrack_window", "random_settle_hist", "every_seek_decades", "ablation", "sensitivity_map",
-          "sinusoid_reach", "robustness_matrix", "release_curve"]
+          "sinusoid_reach", "robustness_matrix", "release_curve", "follow_population", "follow_spectrum",
+          "follow_sensitivity", "follow_budget", "follow_gamma"]
 PAGES = ["summary_offtrack_distance", "summary_settle_cdf", "summary_offtrack_conditions", "summary_failures",
          "summary_offtrack_matrix",
          "compare_bins", "compare_offtrack_distance", "compare_settle_cdf"]

@@ -54,6 +54,9 @@ def test_json_shape_and_budget_on_the_benchmark(capsys):
     out = follow_json(BENCH, "--case", "2", "--spectrum", capsys=capsys)
     (c,) = out["cases"]
     assert c["case"] == 2 and c["name"] == "RT"
+    # the actuators' use: the VCM's current and the PZT's input (V), peak above RMS
+    assert 0.0 < c["rms_current_a"] < c["peak_current_a"]
+    assert 0.0 < c["rms_secondary_input"] < c["peak_secondary_input"]
     assert set(c["budget"]) == {"rro", "rotational_vibration", "fan", "total"}
     for k, v in c["budget"].items():
         assert set(v) == {"simulated_pct", "analytic_pct"} and v["analytic_pct"] > 0, k

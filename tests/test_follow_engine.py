@@ -113,3 +113,21 @@ def test_records_do_not_depend_on_the_cases_run_with_them():
     (second,) = run_follow(fs, [2], budget=False)
     assert np.array_equal(both[1].record_three_sigma_pct, second.record_three_sigma_pct)
     assert both[0].record_three_sigma_pct != both[1].record_three_sigma_pct
+
+
+@pytest.mark.parametrize("engine", ["linear", "seek"])
+def test_sensitivity_measured_from_the_records(engine):
+    """The sensitivity measured from the records (the PES against its measurement-side
+    input, scipy.signal.csd / welch, where their coherence is at least 0.5) is the linear
+    loop's |S| = |1 / (1 + L)|: within 1 dB in 90 % of the bins on both engines (the seek
+    engine's quantisers and friction barely move it), and the hump (the peak of |S|)
+    within 0.5 dB."""
+    fs = FollowSystem.from_config(default_config().with_overrides(follow={"engine": engine, "records": 8}),
+                                  estimator="vsme", law="none")
+    (r,) = run_follow(fs, budget=False, spectrum=True)
+    sp = r.spectrum
+    m = np.asarray(sp["sensitivity_measured_db"])
+    a = np.asarray(sp["sensitivity_analytic_db"])
+    assert m.size > 300 and np.min(sp["sensitivity_f_hz"]) < 1000.0
+    assert np.percentile(np.abs(m - a), 90) < 1.0
+    assert abs(m.max() - a.max()) < 0.5

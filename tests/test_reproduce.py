@@ -367,3 +367,37 @@ def test_the_robustness_matrix_is_printed(quick_run) -> None:
         assert f"{c['conventional']['failures']}/{n} " in line and f"{c['vsme']['failures']}/{n} " in line
         assert line.endswith("yes" if c["passes"] else "no")
     assert rb["worst"]["label"] in lines[-3] and rb["worst_conventional"]["label"] in lines[-2]
+
+
+def test_track_following_answers_the_papers_question(quick_run) -> None:
+    """Issue 18: the track-following section on the default drive (seek engine, the
+    standard disturbance set): every controller at every gain factor and temperature of
+    [design_population], the discontinuous term's paired cost, the budget and the
+    answer printed and in the report."""
+    out, res = quick_run
+    tf = res["track_following"]
+    n = len(tf["controllers"]) * len(tf["gain_factors"]) * len(tf["temperatures"])
+    assert len(tf["cells"]) == n and tf["engine"] == "seek"
+    assert all(c["status"] == "ok" and c["three_sigma_pct"] > 0 for c in tf["cells"]) and tf["valid"]
+    # the preset's gamma is 0: Eq. 42's term vanishes and its records are the integral
+    # observer's exactly; Eq. 41's term is in the loop and moves every cell
+    assert tf["gamma"] == 0.0
+    for c in tf["costs"]:
+        if c["controller"] == "eq42":
+            assert c["cost_pct"] == 0.0
+        if c["controller"] == "eq41":
+            assert c["cost_pct"] != 0.0 and c["interval_pct"][0] < c["cost_pct"] < c["interval_pct"][1]
+    # the budget: each source alone on the seek engine within 5 % of the linear loop's
+    # Lyapunov value for every controller whose loop is linear but for the converters and
+    # the friction (Eq. 41's term is not linear: the analytic budget is of its linear part)
+    for label, b in tf["budget"].items():
+        assert b["quantisers"]["analytic_pct"] is None and b["quantisers"]["simulated_pct"] > 0
+        if label == "eq41":
+            continue
+        for src in tf["sources"]:
+            assert b[src]["simulated_pct"] == pytest.approx(b[src]["analytic_pct"], rel=0.05), (label, src)
+    md = (out / "report.md").read_text(encoding="utf-8")
+    assert "Track following: does the discontinuous term cost TMR?" in md and "**Answer.**" in md
+    assert {f["file"] for f in res["figures"] if f["section"] == "track_following"} == {
+        "follow_population.png", "follow_spectrum.png", "follow_sensitivity.png", "follow_budget.png",
+        "follow_gamma.png"}

@@ -70,6 +70,10 @@ def run(args: argparse.Namespace) -> int:
         w(f"  [{verdict(f['holds'], f.get('applicable', True)):>14}] {f['figure']}: {f['claim']}\n")
     for line in robustness_lines(res["robustness"]):
         w(line + "\n")
+    if res.get("track_following"):
+        from ..report.follow_sections import follow_answer
+
+        w(f"track following (does the VS term cost TMR?): {follow_answer(res['track_following'])}\n")
     if args.controller != "python":
         w(f"controller: {args.controller}\n")
         for reason in res["meta"]["controller_fallbacks"]:

@@ -94,6 +94,8 @@ REPRODUCE: Section = {
         1000, "--recalibrate: seeks per cell and candidate of the population rule (reference, integral release)",
         lo=1, hi=10**7,
     ),
+    "follow_records": integer(8, "track-following records per controller, temperature and gain factor (the "
+                                 "3-sigma's interval; [follow] duration_s each)", lo=2, hi=4096),
     "gamma_grid": numbers(
         [0.0, 0.1, 0.25, 0.5, 1.0, 2.0, 4.0], "gamma values tried on the tuning set (Eq. 42)", lo=0.0
     ),
@@ -102,6 +104,7 @@ REPRODUCE: Section = {
     "tuning_first_id": integer(2_000_000, "first seek id of the tuning set", lo=0),
     "evaluation_first_id": integer(3_000_000, "first seek id of the evaluation set", lo=0),
     # --- --quick sizes (same experiments, fewer seeks, shorter records)
+    "quick_follow_records": integer(3, "--quick: track-following records", lo=2, hi=4096),
     "quick_sin_record_s": number(0.02, "--quick: sinusoid record (s)", lo=0, lo_open=True, hi=10.0),
     "quick_sin_runs": integer(2, "--quick: sinusoid noise realisations", lo=1, hi=1000),
     "quick_ol_record_s": number(1.0, "--quick: loop-identification record (s)", lo=0, lo_open=True, hi=40.0),

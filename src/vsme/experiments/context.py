@@ -56,6 +56,9 @@ class Sizes:
         Seeks per cell of the design population: per controller in the robustness
         matrix, per release delay in its sensitivity curve, per candidate of the
         population rule (:mod:`vsme.experiments.robustness`).
+    follow_records : int
+        Track-following records per controller, temperature and gain factor
+        (:mod:`vsme.experiments.track_following`).
     """
 
     sin_record_s: float
@@ -72,6 +75,7 @@ class Sizes:
     robustness_seeks: int
     release_curve_seeks: int
     robust_tuning_seeks: int
+    follow_records: int
 
     @classmethod
     def from_config(cls, cfg: Config, quick: bool) -> Sizes:

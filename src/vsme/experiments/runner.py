@@ -27,7 +27,7 @@ from ..report.figures import make_figures
 from ..report.writer import write_reports
 from ..simulate.controllers import use_controller
 from . import calibration as calmod
-from . import readings, robustness, tuning
+from . import readings, robustness, track_following, tuning
 from .ablation import run_ablation
 from .context import Context, Progress, make_context, settings_dict
 from .findings import PAPER, evaluate_findings
@@ -52,6 +52,7 @@ REQUIRED_KEYS: dict[str, tuple[str, ...]] = {
     "random_seek": ("n", "conventional", "vsme"),
     "random_seek/conventional": ("off_track_probability", "ci95", "settle_s_median"),
     "paper": ("open_loop", "sinusoid", "seek_8track", "random_seek"),
+    "track_following": ("cells", "costs", "budget", "spectrum", "gamma_sweep", "worst_eq41", "valid"),
 }
 
 
@@ -201,6 +202,7 @@ def run_reproduction(cfg: Config | None = None, *, out: str | Path = "out/reprod
         first = int(ctx.cfg.reproduce.evaluation_first_id)
         rb = timed("robustness", robustness.robustness_matrix, ctx, conv, vs, ctx.sizes.robustness_seeks, first)
         rc = timed("release_curve", robustness.release_curve, ctx, conv, vs, ctx.sizes.release_curve_seeks, first)
+        tf = timed("track_following", track_following.run_track_following, ctx)
     finally:
         bar.close()
         scope.__exit__(None, None, None)
@@ -217,6 +219,7 @@ def run_reproduction(cfg: Config | None = None, *, out: str | Path = "out/reprod
         "sensitivity": se,
         "robustness": rb,
         "release_curve": rc,
+        "track_following": tf,
         "robust_rule": _robust_rule(ctx, tun),
         "calibration": cal,
         "tuning": tun,
@@ -294,6 +297,7 @@ def planned_steps(ctx: Context, recal: bool) -> int:
     n += 8 * n_chunks(ctx.sizes.every_seek_seeks) + 2 * 8 * n_chunks(ctx.sizes.ablation_seeks) + 8 + 1 + 2
     n += 2 * n_chunks(ctx.sizes.calibration_seeks) + 1
     n += 2 * len({1.0, *map(float, rp.sensitivity_damping)})
+    n += track_following.planned_runs(ctx)
     cells = len(robustness.cells(ctx))
     n += 2 * cells + cells * (1 + sum(1 for k in robustness.INTEGRAL_CANDIDATES if k.startswith("release_")))
     if recal:

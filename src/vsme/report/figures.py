@@ -13,6 +13,13 @@ import numpy as np
 
 from ._style import _COL, _LAB, _plt, _save
 from .analysis_figures import fig_ablation, fig_every_seek, fig_sensitivity, fig_sinusoid_reach
+from .follow_figures import (
+    fig_follow_budget,
+    fig_follow_gamma,
+    fig_follow_population,
+    fig_follow_sensitivity,
+    fig_follow_spectrum,
+)
 from .loop_figures import loop_phase_deg
 from .robustness_figures import fig_release_curve, fig_robustness
 from .text import friction_label
@@ -313,6 +320,23 @@ def make_figures(traces: dict[str, Any], results: dict[str, Any], out: Path) -> 
         fig_release_curve(results["release_curve"], add("release_curve.png", "release_curve",
                           "VSME failures against the integral's release delay over the population's cells; shaded: "
                           "the delays at which every cell passes."))
+    if "track_following" in results:
+        tf = results["track_following"]
+        fig_follow_population(tf, add("follow_population.png", "track_following",
+                              "Track following: 3-sigma head position error against the VCM gain factor, every "
+                              "controller on the same records (95 % intervals), both temperatures."))
+        fig_follow_spectrum(tf, add("follow_spectrum.png", "track_following",
+                            "Track following: PES amplitude spectra at the nominal gain, and each against the "
+                            "integral observer's."))
+        fig_follow_sensitivity(tf, add("follow_sensitivity.png", "track_following",
+                               "Track following: the sensitivity measured from the records on the seek engine "
+                               "against the linear loop's."))
+        fig_follow_budget(tf, add("follow_budget.png", "track_following",
+                          "Track following: the budget, each source alone (bars: simulated on the seek engine; "
+                          "ticks: analytic on the linear loop)."))
+        fig_follow_gamma(tf, add("follow_gamma.png", "track_following",
+                         "Track following: the cost of Eq. 42's discontinuous term against gamma (paired 95 % "
+                         "intervals), Eq. 41's for scale."))
     if "sinusoid_analysis" in results:
         fig_sinusoid_reach(results["sinusoid_analysis"], add("sinusoid_reach.png", "sinusoid_analysis",
                            "The linear model of Figs. 5-7 over the innovation gain and the low-pass cut-off."))

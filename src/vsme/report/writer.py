@@ -15,6 +15,7 @@ from typing import IO, Any
 from .._paths import atomic_write
 from .analyses import analysis_sections, notes
 from .document import Document
+from .follow_sections import follow_sections
 from .robustness_sections import robustness_sections
 from .sections import experiment_sections
 from .text import eig, fnum, ms, prob, verdict
@@ -259,6 +260,7 @@ def build_document(res: dict[str, Any]) -> Document:
         )
     _findings(doc, res)
     robustness_sections(doc, res)
+    follow_sections(doc, res)
     _paper_table(doc, res)
     _calibration(doc, res)
     _populations(doc, res)

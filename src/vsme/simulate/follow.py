@@ -26,7 +26,7 @@ from numpy.typing import NDArray
 
 from .._errors import ParameterError
 from ..plant.secondary import Case
-from .disturbance_gen import MAX_RECORD_VALUES, generate, record_window
+from .disturbance_gen import MAX_RECORD_VALUES, FollowInputs, generate, record_window
 from .follow_engine import MAX_ENGINE_UPDATES, case_seek_system, engine_record
 from .follow_run import STATUS, RecordStats, frame_inputs, run_record
 from .follow_system import FollowSystem
@@ -51,6 +51,7 @@ class CaseResult:
     rms_current_a: float
     max_secondary_stroke_m: float | None
     peak_secondary_input: float | None
+    rms_secondary_input: float | None = None
     budget: dict[str, dict[str, float | None]] = field(default_factory=dict)
     spectrum: dict[str, list[float]] | None = None
     margins: dict[str, dict[str, Any]] | None = None
@@ -71,6 +72,7 @@ class CaseResult:
             "peak_current_a": num(self.peak_current_a), "rms_current_a": num(self.rms_current_a),
             "max_secondary_stroke_m": num(self.max_secondary_stroke_m),
             "peak_secondary_input": num(self.peak_secondary_input),
+            "rms_secondary_input": num(self.rms_secondary_input),
             "budget": {k: {kk: num(vv) for kk, vv in v.items()} for k, v in self.budget.items()},
         }
         if self.spectrum is not None:
@@ -101,7 +103,14 @@ def case_limits(fs: FollowSystem, case: Case) -> tuple[float, ...]:
     return tuple(lim)
 
 
-def _spectrum(pes: list[Array], Ts: float, track_rad: float) -> dict[str, list[float]]:
+def _spectrum(pes: list[Array], Ts: float, track_rad: float, meas: list[Array] | None = None,
+              loop: Any = None) -> dict[str, list[float]]:
+    """The PES amplitude spectrum (Welch, averaged over the records) and, given each
+    record's measurement-side input ``meas`` (the position disturbance at the frames and
+    the PES-side one), the sensitivity measured from the records, ``|S| = |P_mp / P_mm|``
+    (cross and auto spectra summed over the records) where the coherence is at least
+    :data:`MIN_COHERENCE` (elsewhere other sources dominate the PES), beside the linear
+    ``loop``'s."""
     from scipy import signal
 
     n = min(len(p) for p in pes)
@@ -111,7 +120,27 @@ def _spectrum(pes: list[Array], Ts: float, track_rad: float) -> dict[str, list[f
         f, P = signal.welch(p[:n], fs=1.0 / Ts, nperseg=nper)
         psd.append(P)
     asd = np.sqrt(np.mean(psd, axis=0)) * 100.0 / track_rad
-    return {"f_hz": [float(x) for x in f], "asd_pct_per_rthz": [float(x) for x in asd]}
+    out = {"f_hz": [float(x) for x in f], "asd_pct_per_rthz": [float(x) for x in asd]}
+    if meas:
+        nper = int(min(1024, n))
+        pxy: Any = 0.0
+        pxx: Any = 0.0
+        pyy: Any = 0.0
+        for m, p in zip(meas, pes, strict=True):
+            fs_, a = signal.csd(m[:n], p[:n], fs=1.0 / Ts, nperseg=nper)
+            _, b = signal.welch(m[:n], fs=1.0 / Ts, nperseg=nper)
+            _, c = signal.welch(p[:n], fs=1.0 / Ts, nperseg=nper)
+            pxy, pxx, pyy = pxy + a, pxx + b, pyy + c
+        with np.errstate(divide="ignore", invalid="ignore"):
+            mag = np.abs(pxy / pxx)
+            coh = np.abs(pxy) ** 2 / (pxx * pyy)
+        keep = (fs_ > 0) & np.isfinite(mag) & (mag > 0) & (coh >= MIN_COHERENCE)
+        out["sensitivity_f_hz"] = [float(x) for x in fs_[keep]]
+        out["sensitivity_measured_db"] = [float(x) for x in 20.0 * np.log10(mag[keep])]
+        if loop is not None:
+            out["sensitivity_analytic_db"] = [float(x) for x in
+                                              20.0 * np.log10(np.abs(loop.sensitivity(fs_[keep])))]
+    return out
 
 
 def _margins(fs: FollowSystem, case: Case) -> dict[str, dict[str, Any]]:
@@ -126,6 +155,10 @@ def _margins(fs: FollowSystem, case: Case) -> dict[str, dict[str, Any]]:
 def _finite(x: float | None) -> float | None:
     return float(x) if (x is not None and math.isfinite(x)) else None
 
+
+#: Least coherence of the measurement-side input and the PES at which the measured
+#: sensitivity is reported.
+MIN_COHERENCE = 0.5
 
 #: The budget's row of the DAC and PES quantisers (the seek engine only).
 QUANTISERS = "quantisers"
@@ -147,7 +180,8 @@ def run_sets(fs: FollowSystem, budget: bool) -> list[tuple[tuple[str, ...] | Non
 
 def run_follow(fs: FollowSystem, cases: Sequence[int] | None = None, *, records: int | None = None,
                budget: bool = True, spectrum: bool = False, margins: bool = False,
-               progress: Callable[[int], None] | None = None) -> list[CaseResult]:
+               progress: Callable[[int], None] | None = None,
+               sequences: dict[Any, FollowInputs] | None = None) -> list[CaseResult]:
     """Track following of the cases numbered ``cases`` (1-based; all by default).
 
     Parameters
@@ -162,6 +196,11 @@ def run_follow(fs: FollowSystem, cases: Sequence[int] | None = None, *, records:
         Add the PES amplitude spectrum / each stage's margins.
     progress : callable, optional
         Called with 1 after each case's run of one record and one source set.
+    sequences : dict, optional
+        Kept by the caller across runs of systems with the same ``[disturbance]``
+        sections (other controllers, temperatures, cases): each record's sequences are
+        drawn once and taken from here afterwards (they depend on the seed, the record,
+        the sources and the plant step only, which the key holds).
     """
     idx = list(range(1, len(fs.cases) + 1)) if cases is None else list(cases)
     for c in idx:
@@ -187,11 +226,22 @@ def run_follow(fs: FollowSystem, cases: Sequence[int] | None = None, *, records:
     limits = [case_limits(fs, c) for c in chosen]
     sets = run_sets(fs, budget)
     full: list[list[RecordStats]] = [[] for _ in chosen]
+    meas: list[Array] = []  # each record's measurement-side input over the kept frames
+    first_frame = -(-window.first // fs.per_frame)
     exact_var: list[list[float]] = [[] for _ in chosen]
     alone: list[dict[str, list[float]]] = [{} for _ in chosen]
     for rec in range(R):
         for srcs, exact in sets:
-            fi = generate(fs.disturbances, window, fs.dt, fs.per_frame, record=rec, sources=srcs)
+            key = (fs.disturbances.seed, fs.disturbances.generator, tuple(fs.disturbances.names), fs.dt,
+                   fs.per_frame, window, rec, srcs)
+            fi = None if sequences is None else sequences.get(key)
+            if fi is None:
+                fi = generate(fs.disturbances, window, fs.dt, fs.per_frame, record=rec, sources=srcs)
+                if sequences is not None:
+                    sequences[key] = fi
+            if srcs is None and not exact and spectrum:
+                nf = window.n_frames
+                meas.append((np.asarray(fi.pes[:nf]) + np.asarray(fi.position[::fs.per_frame][:nf]))[first_frame:])
             W = frame_inputs(fi, window, fs.per_frame) if engine == "linear" else None
             for i in range(len(chosen)):
                 if W is not None:
@@ -223,7 +273,8 @@ def run_follow(fs: FollowSystem, cases: Sequence[int] | None = None, *, records:
             fs.three_sigma_pct(pes_var) if math.isfinite(pes_var) else math.nan, interval(per), per,
             float(max(s.peak_u[0] for s in stats)), float(math.sqrt(np.mean([s.rms_u[0] ** 2 for s in stats]))),
             float(max(s.max_secondary for s in stats) * arm) if two else None,
-            float(max(s.peak_u[1] for s in stats)) if two else None)
+            float(max(s.peak_u[1] for s in stats)) if two else None,
+            float(math.sqrt(np.mean([s.rms_u[1] ** 2 for s in stats]))) if two else None)
         if budget and status == "ok":
             ana = fs.analytic_budget(case)
             for name in fs.disturbances.names:
@@ -239,7 +290,7 @@ def run_follow(fs: FollowSystem, cases: Sequence[int] | None = None, *, records:
             res.budget["total"] = {"simulated_pct": res.three_sigma_pct,
                                    "analytic_pct": ana["total"].three_sigma_pct(tr)}
         if spectrum and status == "ok":
-            res.spectrum = _spectrum([s.pes for s in stats], fs.Ts, tr)
+            res.spectrum = _spectrum([s.pes for s in stats], fs.Ts, tr, meas, loops[i] if loops else fs.loop(case))
         if margins:
             res.margins = _margins(fs, case)
         out.append(res)

@@ -54,7 +54,8 @@ if TYPE_CHECKING:
     from .follow_system import FollowSystem
     from .system import SeekSystem
 
-__all__ = ["engine_record", "engine_reason", "resolve_engine", "case_seek_system", "ENGINES", "EXACT_BITS", "MAX_ENGINE_UPDATES"]
+__all__ = ["engine_record", "engine_reason", "resolve_engine", "case_seek_system", "ENGINES", "EXACT_BITS",
+           "MAX_ENGINE_UPDATES"]
 
 Array = NDArray[np.float64]
 
