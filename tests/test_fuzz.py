@@ -147,10 +147,15 @@ def _plant(rng: random.Random) -> dict[str, str]:
     return {"A": mat(n, n), "B": mat(n, 1), "C": mat(1, n)}
 
 
-def make_config(rng: random.Random) -> tuple[str, list[str]]:
-    """TOML text of a mutated configuration and the keys it sets."""
+def make_config(rng: random.Random, first: tuple[str, str] | None = None) -> tuple[str, list[str]]:
+    """TOML text of a mutated configuration and the keys it sets (``first`` among them:
+    the caller walks every key of the schema that way, so none is left to chance)."""
     keys = [(s, k) for s, sec in SCHEMA.items() for k in sec]
-    chosen = rng.sample(keys, rng.choice([1, 1, 2, 2, 3]))
+    n = rng.choice([1, 1, 2, 2, 3])
+    if first is None:
+        chosen = rng.sample(keys, n)
+    else:
+        chosen = [first] + rng.sample([x for x in keys if x != first], n - 1)
     body: dict[str, dict[str, str]] = {}
     for s, k in chosen:
         if s == "plant" and rng.random() < 0.7:
@@ -303,8 +308,11 @@ def test_fuzz_configs_through_design_and_seek(tmp_path, fuzz_report):
     counts: Counter[str] = Counter()
     failures: list[str] = []
     keys_hit: set[str] = set()
+    every = [(s, k) for s, sec in SCHEMA.items() for k in sec]
+    rng.shuffle(every)
+    assert N_CONFIGS >= len(every)
     for i in range(N_CONFIGS):
-        text, keys = make_config(rng)
+        text, keys = make_config(rng, every[i % len(every)])
         keys_hit.update(keys)
         path = tmp_path / f"c{i:04d}.toml"
         path.write_text(text, encoding="utf-8")
