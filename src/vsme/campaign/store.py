@@ -270,7 +270,10 @@ def write_chunk(out: Path, start: int, stop: int, columns: dict[str, np.ndarray]
     digest = content_digest(table)
     table = table.replace_schema_metadata({**schema.metadata, _SUM_KEY: digest.encode()})
     path = chunk_path(out, start, stop)
-    atomic_write(path, lambda fh: pq.write_table(table, fh, compression="zstd"), "--out")
+    # no dictionary pages: the columns are floats that rarely repeat, and without them the
+    # writer takes half the time and zstd makes smaller files (the content, and so its
+    # checksum, does not depend on the encoding)
+    atomic_write(path, lambda fh: pq.write_table(table, fh, compression="zstd", use_dictionary=False), "--out")
     return path, digest
 
 
