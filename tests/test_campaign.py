@@ -129,7 +129,7 @@ def test_rows_equal_a_direct_engine_run(cfg, reference):
 def test_same_table_for_two_workers_and_other_chunk_sizes(cfg, reference, tmp_path):
     _, _, ref = reference
     r2 = run_campaign(cfg, seeks=SEEKS, seed=SEED, out=tmp_path / "w2", workers=2, chunk_size=64)
-    assert r2.summary["throughput"]["last_session"]["backend"] == "processes"
+    assert r2.summary["throughput"]["last_session"]["backend"] == "threads"
     assert read_table(tmp_path / "w2").equals(ref)
     run_campaign(cfg, seeks=SEEKS, seed=SEED, out=tmp_path / "c250", workers=1, chunk_size=250)
     assert read_table(tmp_path / "c250").equals(ref)

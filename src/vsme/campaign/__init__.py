@@ -2,7 +2,7 @@
 
 :mod:`.runner` (:func:`run_campaign`: chunked, resumable, Parquet), :mod:`.store`
 (the on-disk layout, atomic writes, chunk validation), :mod:`.backend` (this
-process, local processes or a Dask cluster), :mod:`.worker` (one chunk, a pure
+process on one or more threads, or a Dask cluster), :mod:`.worker` (one chunk, a pure
 function of its task), :mod:`.reader` (a finished campaign streamed in batches, two
 paired by seek id), :mod:`.summary` (streaming summary, figures), :mod:`.compare`
 (paired comparison of two campaigns) with the statistics of :mod:`.paired`,

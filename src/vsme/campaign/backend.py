@@ -1,14 +1,17 @@
-"""Where chunks run: in this process, in local worker processes, or on a Dask cluster.
+"""Where chunks run: in this process (on one numba thread or several), or on a Dask cluster.
 
 All three run the same pure :func:`~vsme.campaign.worker.compute_chunk` and hand
 back results as they finish (any order); callers write them by seek-id range, so
-the outcome does not depend on the backend. At most ``window`` tasks are in flight,
-which bounds memory to a few chunks whatever the campaign size.
+the outcome does not depend on the backend. At most a bounded window of tasks is in
+flight, which bounds memory to a few chunks whatever the campaign size.
 
 * :class:`InProcess` (``--workers 1``): no start-up cost, one numba thread.
-* :class:`LocalProcesses` (``--workers N``): a ``ProcessPoolExecutor`` with the
-  ``spawn`` start method (no fork of a process holding numba's thread pool), each
-  worker pinned to one numba thread, so N workers use N cores.
+* :class:`LocalThreads` (``--workers N``): this process, each chunk on N numba
+  threads (the engine's lane blocks in parallel) in a thread of its own, so the
+  engine computes the next chunk while the caller writes the last. Worker processes
+  cost more than the engine's time could spare: each started, imported vsme, loaded
+  the kernels (1.7 to 2.6 CPU-seconds each on the 2-core reference machine) and
+  pickled its results back, and each held its own copy of the libraries.
 * :class:`DaskCluster` (``--scheduler ADDRESS``): an existing ``distributed``
   cluster; results travel back to this process, which alone writes to ``--out``
   (workers need no shared file system). The address is checked first
@@ -29,7 +32,7 @@ from typing import Any
 from .._errors import ParameterError, SimulationError
 from .._validate import as_float, clip, shorten
 
-__all__ = ["Backend", "InProcess", "LocalProcesses", "DaskCluster", "make_backend", "check_scheduler_address",
+__all__ = ["Backend", "InProcess", "LocalThreads", "DaskCluster", "make_backend", "check_scheduler_address",
            "DEFAULT_SCHEDULER_TIMEOUT", "MAX_SCHEDULER_TIMEOUT", "MAX_WORKERS"]
 
 #: Default ``--scheduler-timeout`` (s): connecting to the scheduler and, mid-run,
@@ -37,7 +40,7 @@ __all__ = ["Backend", "InProcess", "LocalProcesses", "DaskCluster", "make_backen
 DEFAULT_SCHEDULER_TIMEOUT = 5.0
 #: Largest ``--scheduler-timeout`` (s).
 MAX_SCHEDULER_TIMEOUT = 600.0
-#: Most local worker processes (``--workers``).
+#: Most local workers (``--workers``: numba threads of this process).
 MAX_WORKERS = 256
 _SCHEMES = ("tcp", "tls", "ws", "wss", "ucx", "inproc")
 _HOSTPORT = re.compile(r"^(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9._-]+):(\d{1,5})$")
@@ -78,54 +81,57 @@ class InProcess(Backend):
             yield fn(t)
 
 
-class LocalProcesses(Backend):
-    """A pool of ``workers`` spawned processes, one numba thread each."""
+class LocalThreads(Backend):
+    """``workers`` cores of this process: each task runs on ``workers`` numba threads
+    (the lane engine's blocks in parallel, one kernel call at a time), in a thread of its
+    own, so the engine computes the next chunk while the caller writes the last one.
 
-    name = "processes"
+    Nothing is started, imported, compiled or loaded per worker, and no result is
+    pickled: the engine's kernels release the GIL, and
+    :func:`~vsme.campaign.worker.compute_chunk` holds a lock around them. The rows are
+    those of any other backend (every row is a pure function of its task, whatever the
+    thread count). More ``workers`` than numba has threads (``NUMBA_NUM_THREADS``,
+    default one per CPU) run on the threads numba has.
+    """
+
+    name = "threads"
 
     def __init__(self, workers: int) -> None:
-        import multiprocessing as mp
-        from concurrent.futures import ProcessPoolExecutor
-
-        from .worker import init_worker
+        from concurrent.futures import ThreadPoolExecutor
 
         self.workers = workers
-        self._pool = ProcessPoolExecutor(
-            max_workers=workers, mp_context=mp.get_context("spawn"), initializer=init_worker
-        )
+        self._here = ThreadPoolExecutor(max_workers=1, thread_name_prefix="vsme-chunk")
 
     def imap_unordered(self, fn: Callable[[Any], Any], tasks: Iterable[Any]) -> Iterator[Any]:
-        """Run the tasks on the process pool, a bounded window in flight, as they finish."""
-        from concurrent.futures import FIRST_COMPLETED, wait
-        from concurrent.futures.process import BrokenProcessPool
+        """Run the tasks on ``workers`` threads each, in order, one computing while the last
+        result is handed back (two in flight)."""
+        import dataclasses
+        from collections import deque
 
+        from .worker import ChunkTask
+
+        pending: deque[Any] = deque()
         it = iter(tasks)
-        window = 2 * self.workers
-        pending: set[Any] = set()
         try:
             while True:
-                while len(pending) < window:
+                while len(pending) < 2:
                     try:
-                        pending.add(self._pool.submit(fn, next(it)))
+                        task = next(it)
                     except StopIteration:
                         break
+                    if isinstance(task, ChunkTask):
+                        task = dataclasses.replace(task, threads=self.workers)
+                    pending.append(self._here.submit(fn, task))
                 if not pending:
                     return
-                done, pending = wait(pending, return_when=FIRST_COMPLETED)
-                for f in done:
-                    try:
-                        yield f.result()
-                    except BrokenProcessPool as exc:
-                        raise SimulationError(
-                            f"a worker process died ({exc}); rerun with --resume to continue"
-                        ) from None
+                yield pending.popleft().result()
         finally:
             for f in pending:
                 f.cancel()
 
     def close(self) -> None:
-        """Shut the pool down, cancelling what has not started."""
-        self._pool.shutdown(wait=True, cancel_futures=True)
+        """Wait for the task that is running (a kernel call cannot be interrupted) and stop the thread."""
+        self._here.shutdown(wait=True, cancel_futures=True)
 
 
 def check_scheduler_address(address: Any) -> str:
@@ -321,4 +327,4 @@ def make_backend(workers: int | None, scheduler: str | None,
         workers = os.cpu_count() or 1
     if not 1 <= workers <= MAX_WORKERS:
         raise ParameterError("--workers", f"must be in 1 .. {MAX_WORKERS}, got {shorten(workers)}")
-    return InProcess() if workers == 1 else LocalProcesses(workers)
+    return InProcess() if workers == 1 else LocalThreads(workers)

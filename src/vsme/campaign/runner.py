@@ -10,7 +10,7 @@
 
 A campaign of ``N`` seeks is the seek ids ``0 .. N - 1`` of a population, cut into
 chunks of ``chunk_size`` ids. Each chunk is computed by a backend (this process,
-local processes or a Dask cluster), written atomically as one Parquet file, then
+on one numba thread or on ``workers``, or a Dask cluster), written atomically as one Parquet file, then
 recorded in the manifest with its SHA-256 checksum. Because every row is a pure
 function of ``(config, seed, seek_id)``, the table (all chunks in id order) is
 identical for any number of workers, any chunk size, and any interruption followed
@@ -205,7 +205,8 @@ def run_campaign(
     seed : int
         Seed of every random number of the campaign (0 .. 2**63 - 1).
     workers : int, optional
-        Local worker processes (1: this process), at most
+        Local workers: numba threads of this process, each chunk's seeks shared among
+        them (:class:`~vsme.campaign.backend.LocalThreads`; 1: one thread), at most
         :data:`~vsme.campaign.backend.MAX_WORKERS`. Default: one per CPU.
     scheduler : str, optional
         Address of a Dask ``distributed`` scheduler (excludes ``workers``).

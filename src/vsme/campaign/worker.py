@@ -1,6 +1,6 @@
 """The unit of campaign work: simulate one chunk of seek ids, return its columns.
 
-:func:`compute_chunk` is what local worker processes and Dask workers run. It is a
+:func:`compute_chunk` is what the local backends and Dask workers run. It is a
 pure function of its :class:`ChunkTask` (configuration, seed, id range), so a
 chunk's rows do not depend on who computes it. Each process caches the design,
 drive and population of the last configurations it saw (designing is cheap but
@@ -160,10 +160,3 @@ def compute_chunk(task: ChunkTask) -> tuple[ChunkTask, dict[str, np.ndarray]]:
         finally:
             numba.set_num_threads(old)
     return task, cols
-
-
-def init_worker() -> None:
-    """Initializer of local worker processes: one numba thread (N workers use N cores)."""
-    import numba
-
-    numba.set_num_threads(1)

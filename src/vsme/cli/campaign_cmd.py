@@ -45,9 +45,9 @@ def _common(p: argparse.ArgumentParser, out_required: bool = True) -> None:
     p.add_argument("config", nargs="?", help="TOML configuration (default: built-in preset)")
     p.add_argument("--out", required=out_required, metavar="DIR", help="output directory")
     p.add_argument("--seed", type=_integer, default=None, help="seed of every random number (default 0)")
-    g = p.add_argument_group("where the seeks run (default: one local worker process per CPU)")
+    g = p.add_argument_group("where the seeks run (default: one local worker per CPU)")
     g.add_argument("--workers", type=_integer, default=None, metavar="N",
-                   help=f"local worker processes (1: in this process; at most {MAX_WORKERS})")
+                   help=f"local workers: numba threads of this process (at most {MAX_WORKERS})")
     g.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="run on an existing Dask distributed cluster, e.g. tcp://127.0.0.1:8786")
     g.add_argument("--scheduler-timeout", type=float, default=DEFAULT_SCHEDULER_TIMEOUT, metavar="SECONDS",
