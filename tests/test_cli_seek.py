@@ -63,6 +63,10 @@ def test_seek_plot_writes_png(tmp_path, capsys):
         (["bench", "--seeks", "0"], "--seeks"),
         (["bench", "--repeats", "0"], "--repeats"),
         (["bench", "--seeks", "ten"], "--seeks"),
+        (["bench", "--campaign-seeks", "-1"], "--campaign-seeks"),
+        (["bench", "--campaign-seeks", "999"], "--campaign-seeks"),
+        (["bench", "--campaign-seeks", "100000000"], "--campaign-seeks"),
+        (["bench", "--campaign-seeks", "1e6"], "--campaign-seeks"),
     ],
 )
 def test_bad_seek_input_exit_2_one_line(argv, key):
@@ -94,7 +98,7 @@ def test_bench_progress_on_stderr_unless_quiet(quiet, monkeypatch, capsys):
     import vsme.simulate.bench as bench
 
     monkeypatch.setattr(bench, "run_bench", _fake_bench)
-    argv = ["bench", "--seeks", "3", "--json"] + (["--quiet"] if quiet else [])
+    argv = ["bench", "--seeks", "3", "--campaign-seeks", "0", "--json"] + (["--quiet"] if quiet else [])
     assert main(argv) == 0
     cap = capsys.readouterr()
     assert json.loads(cap.out) == {"seeks": 3}

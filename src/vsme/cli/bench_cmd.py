@@ -25,6 +25,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--repeats", type=int, default=3, help=f"timed repeats, best kept (default 3, at most {MAX_REPEATS})"
     )
+    p.add_argument(
+        "--campaign-seeks", type=int, default=None, metavar="N",
+        help="seeks of the campaign stage: the bench's seek as a campaign on 2 workers, chunks in a temporary "
+             "directory (default 1000000; 0: no campaign stage)",
+    )
     p.add_argument("--no-asm", action="store_true", help="skip counting the lane kernel's packed instructions "
                                                          "(a fresh compile of a few seconds)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
@@ -51,16 +56,24 @@ class _Stages:
 
 def run(args: argparse.Namespace) -> int:
     from .._validate import as_int
+    from ..campaign.bench import DEFAULT_CAMPAIGN_SEEKS, EFFICIENCY_TARGET, campaign_bench, check_campaign_seeks
     from ..simulate.bench import run_bench
 
     as_int(args.seeks, "--seeks", lo=1, hi=MAX_BENCH_SEEKS)
     as_int(args.repeats, "--repeats", lo=1, hi=MAX_REPEATS)
+    campaign_seeks = check_campaign_seeks(DEFAULT_CAMPAIGN_SEEKS if args.campaign_seeks is None
+                                          else args.campaign_seeks)
     from .._jit import kernels_cached
     from .._progress import Progress, announce_compilation
 
     with Progress("bench", unit="stage", quiet=args.quiet) as progress:
         announce_compilation(progress, kernels_cached())
-        out = run_bench(n_seeks=args.seeks, repeats=args.repeats, asm=not args.no_asm, progress=_Stages(progress))
+        stages = _Stages(progress)
+        out = run_bench(n_seeks=args.seeks, repeats=args.repeats, asm=not args.no_asm, progress=stages)
+        if campaign_seeks:
+            out.update(campaign_bench(campaign_seeks, repeats=args.repeats, progress=stages))
+            out["targets"]["campaign_efficiency_min"] = EFFICIENCY_TARGET
+            out["meets_targets"] = bool(out["meets_targets"] and out["campaign_meets_target"])
     if args.json:
         sys.stdout.write(json.dumps(out) + "\n")
         return 0
@@ -117,10 +130,37 @@ def _lines(out: dict[str, Any]) -> list[str]:
             f"  {p:<18} {o['multiplies']:.1f} multiplies, {o['adds']:.1f} adds, {o['divides']:.2f} divides per step"
             for p, o in out["operations_per_step"].items()
         ),
+        *_campaign_lines(out),
         f"  targets            {'met' if out['meets_targets'] else 'NOT met'}: lane engine "
         f"{out['cpu_ns_per_step']:.1f} CPU ns/step against <= {tg['ns_per_step_max']:.1f} "
         f"({tg['ns_per_step_max_at_reference_peak']:g} on a core of {tg['reference_peak_gflops_per_core']:g} GFLOP/s, "
         f"scaled to this core's measured {peak:.1f}); python-control ratio {out['python_control_ratio']:.0f} against "
-        f">= {tg['python_control_ratio_min']:g}",
+        f">= {tg['python_control_ratio_min']:g}"
+        + (f"; campaign efficiency {out['campaign_efficiency']:.2f} against >= {tg['campaign_efficiency_min']:g}"
+           if "campaign_efficiency" in out else ""),
     ]
     return lines
+
+
+def _campaign_lines(out: dict[str, Any]) -> list[str]:
+    """The campaign stage's lines (:func:`vsme.campaign.bench.campaign_bench`), or that it did not run."""
+    if "campaign_efficiency" not in out:
+        return ["  campaign           not run (--campaign-seeks 0)"]
+    w = out["campaign_workload"]
+    full, quarter = out["campaign_runs"]["full"], out["campaign_runs"]["quarter"]
+
+    def peak(run: dict[str, Any]) -> float:
+        return float(max(run["peak_rss_parent_mb"], run["peak_rss_worker_mb"] or 0.0))
+
+    return [
+        f"  campaign           {w['seeks']} seeks of 8 tracks ({w['steps_per_seek']} steps each) on {w['workers']} "
+        f"workers, chunks of {w['chunk_size']} on disk: {out['campaign_seeks_per_s']:.0f} seeks/s "
+        f"({full['compute_s']:.2f} s, then {full['summary_s']:.2f} s for the summary)",
+        f"                     one engine on one thread {out['engine_seeks_per_s']:.0f} seeks/s  ->  efficiency "
+        f"{out['campaign_efficiency']:.3f} (target >= {out['campaign_target']['efficiency_min']:g}: "
+        f"{'met' if out['campaign_meets_target'] else 'NOT met'}); in CPU time {out['campaign_cpu_efficiency']:.3f}",
+        f"                     peak RSS {peak(full):.0f} MB at {full['seeks']} seeks, {peak(quarter):.0f} MB at "
+        f"{quarter['seeks']} ({out['campaign_rss_growth_mb']:+.1f} MB); verified: "
+        f"{'yes' if out['campaign_verified'] else 'NO'}; removed: "
+        f"{'yes' if not out['campaign_left_files'] else 'NO, left ' + ', '.join(out['campaign_left_files'])}",
+    ]
