@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 
+import numba
 import numpy as np
 import pytest
 
@@ -23,7 +24,7 @@ from vsme.campaign.bench import (
 )
 from vsme.campaign.runner import read_table, run_campaign
 from vsme.campaign.verify import verify_campaign
-from vsme.campaign.worker import ChunkTask
+from vsme.campaign.worker import THREAD_SAFE_LAYERS, ChunkTask
 from vsme.cli.main import main
 
 
@@ -135,17 +136,34 @@ def test_threads_backend_runs_every_task_on_its_workers():
     assert isinstance(bk, LocalThreads) and bk.describe() == {"backend": "threads", "workers": 3}
     tasks = [ChunkTask("{}", 1, a, a + 1, "v") for a in range(7)]
     try:
-        got = list(bk.imap_unordered(lambda t: (t.start, t.threads), iter(tasks)))
+        got = sorted(bk.imap_unordered(lambda t: (t.start, t.threads), iter(tasks)))
     finally:
         bk.close()
-    assert got == [(a, 3) for a in range(7)]
+    # three threads with a chunk each on one numba thread, or one with every chunk on three
+    assert got == [(a, 1 if bk.concurrent else 3) for a in range(7)]
+    assert bk.concurrent == (numba.threading_layer() in THREAD_SAFE_LAYERS)
+
+
+def test_threads_run_chunks_side_by_side_when_the_layer_allows():
+    """Two chunks in flight at once on two threads: each waits for the other to start."""
+    import threading
+
+    bk = LocalThreads(2)
+    if not bk.concurrent:
+        pytest.skip(f"numba's threading layer {numba.threading_layer()} runs one kernel call at a time")
+    barrier = threading.Barrier(2, timeout=30)
+    try:
+        got = sorted(bk.imap_unordered(lambda t: (barrier.wait(), t)[1], [1, 2, 3, 4]))
+    finally:
+        bk.close()
+    assert got == [1, 2, 3, 4]
 
 
 def test_threads_backend_passes_a_task_error_on():
     def boom(t):
         raise ValueError(f"task {t}")
 
-    with LocalThreads(2) as bk, pytest.raises(ValueError, match="task 1"):
+    with LocalThreads(2) as bk, pytest.raises(ValueError, match="task [123]"):
         list(bk.imap_unordered(boom, [1, 2, 3]))
 
 

@@ -6,9 +6,8 @@ the outcome does not depend on the backend. At most a bounded window of tasks is
 flight, which bounds memory to a few chunks whatever the campaign size.
 
 * :class:`InProcess` (``--workers 1``): no start-up cost, one numba thread.
-* :class:`LocalThreads` (``--workers N``): this process, each chunk on N numba
-  threads (the engine's lane blocks in parallel) in a thread of its own, so the
-  engine computes the next chunk while the caller writes the last. Worker processes
+* :class:`LocalThreads` (``--workers N``): N threads of this process, each computing
+  its own chunk on one numba thread while the caller writes what came back. Worker processes
   cost more than the engine's time could spare: each started, imported vsme, loaded
   the kernels (1.7 to 2.6 CPU-seconds each on the 2-core reference machine) and
   pickled its results back, and each held its own copy of the libraries.
@@ -82,16 +81,17 @@ class InProcess(Backend):
 
 
 class LocalThreads(Backend):
-    """``workers`` cores of this process: each task runs on ``workers`` numba threads
-    (the lane engine's blocks in parallel, one kernel call at a time), in a thread of its
-    own, so the engine computes the next chunk while the caller writes the last one.
+    """``workers`` cores of this process: ``workers`` threads, each computing its own chunk
+    on one numba thread, as worker processes would, without their start-up.
 
     Nothing is started, imported, compiled or loaded per worker, and no result is
-    pickled: the engine's kernels release the GIL, and
-    :func:`~vsme.campaign.worker.compute_chunk` holds a lock around them. The rows are
-    those of any other backend (every row is a pure function of its task, whatever the
-    thread count). More ``workers`` than numba has threads (``NUMBA_NUM_THREADS``,
-    default one per CPU) run on the threads numba has.
+    pickled: the engine's kernels release the GIL. The rows are those of any other
+    backend (every row is a pure function of its task). When numba's threading layer
+    does not let threads launch kernels at once
+    (:func:`~vsme.campaign.worker.kernels_concurrent`: the ``workqueue`` layer), one
+    thread computes each chunk on ``workers`` numba threads instead (the engine's lane
+    blocks in parallel). More ``workers`` than numba has threads (``NUMBA_NUM_THREADS``,
+    default one per CPU) then run on the threads numba has.
     """
 
     name = "threads"
@@ -99,39 +99,45 @@ class LocalThreads(Backend):
     def __init__(self, workers: int) -> None:
         from concurrent.futures import ThreadPoolExecutor
 
+        from .worker import kernels_concurrent
+
         self.workers = workers
-        self._here = ThreadPoolExecutor(max_workers=1, thread_name_prefix="vsme-chunk")
+        self.concurrent = kernels_concurrent()
+        self._threads = workers if self.concurrent else 1
+        self._pool = ThreadPoolExecutor(max_workers=self._threads, thread_name_prefix="vsme-chunk")
 
     def imap_unordered(self, fn: Callable[[Any], Any], tasks: Iterable[Any]) -> Iterator[Any]:
-        """Run the tasks on ``workers`` threads each, in order, one computing while the last
-        result is handed back (two in flight)."""
+        """Run the tasks on the threads, two per thread in flight, yielding results as they finish."""
         import dataclasses
-        from collections import deque
+        from concurrent.futures import FIRST_COMPLETED, wait
 
         from .worker import ChunkTask
 
-        pending: deque[Any] = deque()
+        per_task = 1 if self.concurrent else self.workers
         it = iter(tasks)
+        pending: set[Any] = set()
         try:
             while True:
-                while len(pending) < 2:
+                while len(pending) < 2 * self._threads:
                     try:
                         task = next(it)
                     except StopIteration:
                         break
                     if isinstance(task, ChunkTask):
-                        task = dataclasses.replace(task, threads=self.workers)
-                    pending.append(self._here.submit(fn, task))
+                        task = dataclasses.replace(task, threads=per_task)
+                    pending.add(self._pool.submit(fn, task))
                 if not pending:
                     return
-                yield pending.popleft().result()
+                done, pending = wait(pending, return_when=FIRST_COMPLETED)
+                for f in done:
+                    yield f.result()
         finally:
             for f in pending:
                 f.cancel()
 
     def close(self) -> None:
-        """Wait for the task that is running (a kernel call cannot be interrupted) and stop the thread."""
-        self._here.shutdown(wait=True, cancel_futures=True)
+        """Wait for the tasks that are running (a kernel call cannot be interrupted) and stop the threads."""
+        self._pool.shutdown(wait=True, cancel_futures=True)
 
 
 def check_scheduler_address(address: Any) -> str:

@@ -9,6 +9,7 @@ not free, and a tuning run asks for the same few configurations many times).
 
 from __future__ import annotations
 
+import contextlib
 import json
 import threading
 from collections import OrderedDict
@@ -126,33 +127,66 @@ class CampaignSystem:
 
 _CACHE: OrderedDict[str, CampaignSystem] = OrderedDict()
 _CACHE_SIZE = 64
-_LOCK = threading.Lock()  # numba's threading layers are not all thread-safe: one kernel call at a time per process
+_CACHE_LOCK = threading.Lock()
+#: One kernel call at a time in this process, unless numba's threading layer lets
+#: threads launch kernels at once (:func:`kernels_concurrent`).
+_LOCK = threading.Lock()
+_CONCURRENT: list[bool] = []
+#: numba's threading layers that let several threads launch parallel kernels at once
+#: (the ``workqueue`` layer does not).
+THREAD_SAFE_LAYERS = ("omp", "tbb")
+
+
+def kernels_concurrent() -> bool:
+    """True when threads of this process may run the engine's kernels at the same time:
+    numba's threading layer, started here if it was not, is one of
+    :data:`THREAD_SAFE_LAYERS`. Otherwise (or if the layer cannot be asked) every kernel
+    call holds one lock."""
+    with _CACHE_LOCK:
+        if not _CONCURRENT:
+            import numba
+
+            try:
+                from numba.np.ufunc.parallel import _launch_threads
+
+                _launch_threads()
+                layer = str(numba.threading_layer())
+            except Exception:  # noqa: BLE001 - a layer that cannot be asked is not known to be thread-safe
+                layer = ""
+            _CONCURRENT.append(layer in THREAD_SAFE_LAYERS)
+        return _CONCURRENT[0]
 
 
 def _context(config_json: str) -> CampaignSystem:
-    ctx = _CACHE.get(config_json)
-    if ctx is None:
-        # every value of a configuration validated where the task was made (run_campaign and
-        # tune build it first): none counts as given, so a key at its preset value is not taken
-        # for one that contradicts the plant form (given-ness only decides such refusals)
-        ctx = CampaignSystem.build(parse_config(json.loads(config_json), source="<campaign>", given={}))
-        _CACHE[config_json] = ctx
-        while len(_CACHE) > _CACHE_SIZE:
-            _CACHE.popitem(last=False)
-    else:
-        _CACHE.move_to_end(config_json)
-    return ctx
+    with _CACHE_LOCK:
+        ctx = _CACHE.get(config_json)
+        if ctx is None:
+            # every value of a configuration validated where the task was made (run_campaign and
+            # tune build it first): none counts as given, so a key at its preset value is not taken
+            # for one that contradicts the plant form (given-ness only decides such refusals)
+            ctx = CampaignSystem.build(parse_config(json.loads(config_json), source="<campaign>", given={}))
+            _CACHE[config_json] = ctx
+            while len(_CACHE) > _CACHE_SIZE:
+                _CACHE.popitem(last=False)
+        else:
+            _CACHE.move_to_end(config_json)
+        return ctx
 
 
 def compute_chunk(task: ChunkTask) -> tuple[ChunkTask, dict[str, np.ndarray]]:
-    """Simulate one chunk; returns the task (for bookkeeping) and its columns."""
+    """Simulate one chunk; returns the task (for bookkeeping) and its columns.
+
+    Threads of one process may call it at once (:class:`~vsme.campaign.backend.LocalThreads`,
+    a Dask worker's threads): the kernels then run side by side when
+    :func:`kernels_concurrent`, one after the other otherwise; numba's thread count is
+    set for the calling thread only."""
     import numba
 
     if task.version != __version__:
         raise SimulationError(f"worker runs vsme {__version__}, the campaign was submitted by vsme {task.version}: "
                               "install the same version on every worker")
-    with _LOCK:
-        ctx = _context(task.config_json)
+    ctx = _context(task.config_json)
+    with contextlib.nullcontext() if kernels_concurrent() else _LOCK:
         old = numba.get_num_threads()
         numba.set_num_threads(max(1, min(task.threads, int(numba.config.NUMBA_NUM_THREADS))))  # type: ignore[attr-defined]
         try:
