@@ -3,8 +3,8 @@ on the scalar engine (before) and the lane engine (after), in one run.
 
 Each case runs ``vsme campaign`` as a child process (exactly what a user runs) on a
 fresh directory, with ``VSME_ENGINE`` set to the engine, and samples the resident
-memory of its whole process tree (the campaign process and its worker processes) every
-50 ms with psutil; without psutil it falls back to ``getrusage(RUSAGE_CHILDREN)``
+memory of its whole process tree (the campaign process, whose local workers are its
+threads, and anything it starts) every 50 ms with psutil; without psutil it falls back to ``getrusage(RUSAGE_CHILDREN)``
 (largest single process only). Throughput is the campaign's own ``seeks_per_s`` of the
 session: seeks computed over the wall time of the computation, worker start-up
 included; ``seeks_per_cpu_s`` divides the seeks by the CPU time of the whole process

@@ -22,8 +22,8 @@ reference and ``[seek] post_seek_s`` as every campaign's seeks are. What is meas
   last chunk, which time lost to other work on a shared machine does not change);
 * memory: the same campaign at a quarter of the seeks first, each in its own process,
   so each peak is its own: the peak resident set of the campaign's process (its local
-  workers are its threads) and of the largest process it started, if any
-  (``getrusage``). ``campaign_peak_rss_mb`` is the larger at ``seeks``, and
+  workers are its threads; ``VmHWM`` where ``/proc`` has it) and of the largest process
+  it started, if any (``getrusage``). ``campaign_peak_rss_mb`` is the larger at ``seeks``, and
   ``campaign_rss_growth_mb`` what it gained over the quarter-size campaign;
 * every campaign is verified (:func:`~vsme.campaign.verify.verify_campaign`, what
   ``vsme campaign --verify`` runs) and then removed by :func:`remove_campaign`: only the
@@ -47,8 +47,9 @@ from typing import Any
 from .._errors import ParameterError, SimulationError
 from .._validate import as_int
 
-__all__ = ["campaign_bench", "remove_campaign", "bench_config", "BENCH_POPULATION", "DEFAULT_CAMPAIGN_SEEKS",
-           "MIN_CAMPAIGN_SEEKS", "MAX_CAMPAIGN_SEEKS", "CAMPAIGN_WORKERS", "EFFICIENCY_TARGET", "ENGINE_SEEKS"]
+__all__ = ["campaign_bench", "remove_campaign", "bench_config", "check_campaign_seeks", "run_child",
+           "BENCH_POPULATION", "DEFAULT_CAMPAIGN_SEEKS", "MIN_CAMPAIGN_SEEKS", "MAX_CAMPAIGN_SEEKS",
+           "CAMPAIGN_WORKERS", "EFFICIENCY_TARGET", "ENGINE_SEEKS"]
 
 #: The bench's seek as a ``[population]``: 8 tracks forward at the normal temperature.
 BENCH_POPULATION: dict[str, Any] = {"distance_min_tracks": 8.0, "distance_max_tracks": 8.0, "direction": "forward",
@@ -90,6 +91,20 @@ def _maxrss_mb(who: int) -> float:
     return raw / (2**20 if sys.platform == "darwin" else 2**10)
 
 
+def _own_peak_rss_mb() -> float:
+    """Peak resident set (MB) of this process's own memory: ``VmHWM`` where ``/proc`` has it
+    (Linux keeps the ``ru_maxrss`` of the process that started this one across ``exec``, so
+    a process started by a large one would report that one's peak), else ``ru_maxrss``."""
+    try:
+        with open("/proc/self/status", encoding="ascii", errors="replace") as fh:
+            for line in fh:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) / 2**10
+    except (OSError, ValueError, IndexError):
+        pass
+    return _maxrss_mb(resource.RUSAGE_SELF)
+
+
 def _cpu_s(who: int) -> float:
     ru = resource.getrusage(who)
     return ru.ru_utime + ru.ru_stime
@@ -113,7 +128,7 @@ def run_child(seeks: int, workers: int, out: str) -> dict[str, Any]:
         "compute_s": float(session["wall_s"]), "seeks_per_s": float(session["seeks_per_s"]),
         "total_s": total, "summary_s": total - float(session["wall_s"]),
         "cpu_s": (marks[-1] if marks else _cpu_s(resource.RUSAGE_SELF)) - cpu0 + _cpu_s(resource.RUSAGE_CHILDREN),
-        "peak_rss_parent_mb": _maxrss_mb(resource.RUSAGE_SELF),
+        "peak_rss_parent_mb": _own_peak_rss_mb(),
         # processes it started and reaped (none with the local backends, whose workers are threads)
         "peak_rss_worker_mb": _maxrss_mb(resource.RUSAGE_CHILDREN) or None,
     }

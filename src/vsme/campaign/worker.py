@@ -26,7 +26,8 @@ from ..simulate.population import PARAM_COLUMNS, Population
 from ..simulate.seeks import simulate_seeks
 from ..simulate.system import SeekSystem
 
-__all__ = ["ChunkTask", "CampaignSystem", "compute_chunk", "config_data", "column_types", "COLUMNS"]
+__all__ = ["ChunkTask", "CampaignSystem", "compute_chunk", "config_data", "column_types", "COLUMNS",
+           "kernels_concurrent", "THREAD_SAFE_LAYERS"]
 
 
 def config_data(cfg: Config) -> dict[str, dict[str, Any]]:
