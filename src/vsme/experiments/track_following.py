@@ -14,9 +14,10 @@ The controllers, one design (``[estimator]`` / ``[regulator]``) each:
 * ``eq41``: the VSME with Eq. 41 (``kappa = g |u|``, ``g`` = ``[vsm] gain_uncertainty``);
 * ``eq42``: the VSME with Eq. 42 (``kappa = gamma |zhat|``, ``[vsm] gamma``).
 
-The disturbances are the standard set (:func:`~vsme.experiments.follow_disturbances.
-standard_disturbances`: the IEEJ benchmark's runout, rotational and fan-induced
-vibration in physical units) on top of the drive's own PES and torque noise. Every
+The disturbances are the standard set
+(:func:`~vsme.experiments.follow_disturbances.standard_disturbances`: the IEEJ
+benchmark's runout, rotational and fan-induced vibration in physical units) on top of
+the drive's own PES and torque noise. Every
 controller runs the same records (``[reproduce] follow_records``, seeded by
 ``[reproduce] seed``) at every gain factor of ``[design_population]`` and both of its
 temperatures. The cost of a discontinuous term is the ratio of its 3-sigma to the

@@ -81,7 +81,7 @@ def fig_follow_spectrum(tf: dict[str, Any], path: Path) -> None:
 
 def fig_follow_sensitivity(tf: dict[str, Any], path: Path) -> None:
     """The sensitivity measured from the records on the seek engine (markers, where the
-    PES is coherent with its measurement-side input) against the linear loop's |S|
+    PES is coherent with its measurement-side input) against the linear loop's ``|S|``
     (lines), every controller at the nominal gain."""
     plt = _plt()
     fig, ax = plt.subplots(figsize=(MAX_WIDTH_IN, 4.0))

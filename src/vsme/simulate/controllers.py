@@ -38,7 +38,7 @@ _DEFAULT: list[Any] = ["python", False, []]  # kind, fall back when the C cannot
 
 
 def check_controller(kind: Any, name: str = "--controller") -> str:
-    """``kind`` if it is one of :data:`CONTROLLERS`."""
+    """``kind`` if it is one of :data:`vsme.codegen.spec.CONTROLLERS`."""
     if kind not in CONTROLLERS:
         raise ParameterError(name, f"must be one of {', '.join(CONTROLLERS)}, got {shorten(str(kind))}")
     return str(kind)
