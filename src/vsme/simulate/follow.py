@@ -168,7 +168,8 @@ def run_sets(fs: FollowSystem, budget: bool) -> list[tuple[tuple[str, ...] | Non
     """The runs of one record: ``(sources or None for all, exact converters)``. The
     budget runs each source alone; on the seek engine alone with exact converters (so
     that the sources' shares add up as the analytic budget's do) and once more all
-    together with exact converters (the quantisers' share, :data:`QUANTISERS`)."""
+    together with exact converters (the quantisers' share, :data:`QUANTISERS`: the
+    3-sigma of the variance they add, negative when they lower it)."""
     sets: list[tuple[tuple[str, ...] | None, bool]] = [(None, False)]
     if budget:
         seek = fs.engine == "seek"
@@ -221,10 +222,10 @@ def run_follow(fs: FollowSystem, cases: Sequence[int] | None = None, *, records:
                                                   f"than the {MAX_ENGINE_UPDATES} the seek engine records (shorten "
                                                   f"duration_s, or engine = \"linear\")")
     loops = [fs.loop(c) for c in chosen] if engine == "linear" else []
-    systems = {exact: [case_seek_system(fs, c, exact_converters=exact) for c in chosen]
-               for exact in ((False, True) if (engine == "seek" and budget) else (False,))} if engine == "seek" else {}
     limits = [case_limits(fs, c) for c in chosen]
     sets = run_sets(fs, budget)
+    exacts = {e for _, e in sets} if engine == "seek" else set()
+    systems = {e: [case_seek_system(fs, c, exact_converters=e) for c in chosen] for e in exacts}
     full: list[list[RecordStats]] = [[] for _ in chosen]
     meas: list[Array] = []  # each record's measurement-side input over the kept frames
     first_frame = -(-window.first // fs.per_frame)
@@ -283,9 +284,10 @@ def run_follow(fs: FollowSystem, cases: Sequence[int] | None = None, *, records:
             if exact_var[i]:
                 # the converters' share: the whole record against the same sequences
                 # with exact converters (their quantisation is not white noise at a few
-                # LSB: no analytic value is claimed)
-                ex = float(np.mean(exact_var[i]))
-                res.budget[QUANTISERS] = {"simulated_pct": fs.three_sigma_pct(max(err_var - ex, 0.0)),
+                # LSB: no analytic value is claimed); negative when they lowered the
+                # variance
+                d = err_var - float(np.mean(exact_var[i]))
+                res.budget[QUANTISERS] = {"simulated_pct": math.copysign(fs.three_sigma_pct(abs(d)), d),
                                           "analytic_pct": None}
             res.budget["total"] = {"simulated_pct": res.three_sigma_pct,
                                    "analytic_pct": ana["total"].three_sigma_pct(tr)}

@@ -126,6 +126,7 @@ def engine_record(system: SeekSystem, fi: FollowInputs, window: RecordWindow, *,
     diverge_tracks : float
         ``[follow] diverge_tracks``.
     """
+    from .kernel import STATUS_DIVERGED, STATUS_SATURATED
     from .seeks import SeekSpec, simulate_seeks
 
     mdl = system.design.model
@@ -151,7 +152,7 @@ def engine_record(system: SeekSystem, fi: FollowInputs, window: RecordWindow, *,
     engine_status = int(res.metrics["status"][0])
     first_upd = -(-window.first // S)
     first_frame = -(-window.first // F)
-    if n < n_upd or engine_status == 2:
+    if n < n_upd or engine_status == STATUS_DIVERGED:
         nan = math.nan
         return RecordStats("diverged", nan, nan, math.inf, np.array([math.inf]), np.array([nan]), 0.0, np.zeros(0))
     err = trj["position_tracks"] * tr + pos_upd
@@ -164,7 +165,7 @@ def engine_record(system: SeekSystem, fi: FollowInputs, window: RecordWindow, *,
     status = "ok"
     if not finite or max_err > diverge_tracks * tr:
         status = "diverged"
-    elif engine_status == 1:
+    elif engine_status == STATUS_SATURATED:
         status = "saturated"
     peak_u = np.array([float(np.max(np.abs(u))) if finite else math.inf])
     rms_u = np.array([math.sqrt(float(np.mean(u[first_upd:] ** 2))) if finite else math.nan])
