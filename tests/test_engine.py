@@ -50,7 +50,7 @@ def python_loop(cfg, distance_tracks, gain, seek_id, seed, estimator="vsme", vsm
     slip = np.zeros(k.size)
     cs = new_state(d.model.n)
     hist = []
-    kp, kt = seek_key(seed, seek_id, 0), seek_key(seed, seek_id, 1)
+    kn = seek_key(seed, seek_id, 0)  # frame k: normal pair k, cosine PES, sine torque
     ref = MinimumJerkSeek(X, T) if X != 0 else None
     pos, cur = [], []
     y = 0.0
@@ -59,7 +59,7 @@ def python_loop(cfg, distance_tracks, gain, seek_id, seed, estimator="vsme", vsm
         i = j % r
         yp = float(plan.C @ x)
         if i == 0:
-            yt = yp / tr + dm.pes_noise_tracks * float(normal_np(kp, j // r))
+            yt = yp / tr + dm.pes_noise_tracks * float(normal_np(kn, 2 * (j // r)))
             lsb = dm.pes_lsb_tracks
             y = np.floor(yt / lsb + 0.5) * lsb * tr
         if ref is not None:
@@ -74,7 +74,7 @@ def python_loop(cfg, distance_tracks, gain, seek_id, seed, estimator="vsme", vsm
         dd = plan.d
         ul = hist[j - dd] if j - dd >= 0 else 0.0
         ue = hist[j - dd - 1] if j - dd - 1 >= 0 else 0.0
-        tq = dm.bias_current_a + dm.torque_noise_a * float(normal_np(kt, j // r))
+        tq = dm.bias_current_a + dm.torque_noise_a * float(normal_np(kn, 2 * (j // r) + 1))
         advance_period(x, slip, ue, ul, gain * dm.gain_factor, tq, plan.Ad, plan.Bd, plan.nsteps, k, cap, fs, visc)
     return np.array(pos), np.array(cur)
 
@@ -279,13 +279,13 @@ def test_controller_loop_equals_engine():
     T = float(system.seek_duration(8.0))
     n_upd = int(np.ceil((T + st.post_seek_s) / d.model.Ts - 1e-9)) * r
     ref = MinimumJerkSeek(X, T)
-    kp, kt = seek_key(0, 0, 0), seek_key(0, 0, 1)
+    kn = seek_key(0, 0, 0)
     x, slip, hist, pos = np.zeros(plan.C.size), np.zeros(k.size), [], []
     y = 0.0
     for j in range(n_upd):
         t = j * Tm
         if j % r == 0:
-            yt = float(plan.C @ x) / tr + dm.pes_noise_tracks * float(normal_np(kp, j // r))
+            yt = float(plan.C @ x) / tr + dm.pes_noise_tracks * float(normal_np(kn, 2 * (j // r)))
             y = np.floor(yt / dm.pes_lsb_tracks + 0.5) * dm.pes_lsb_tracks * tr
         pos.append(float(plan.C @ x) / tr)
         ctl.seek_mode = t < T
@@ -293,7 +293,7 @@ def test_controller_loop_equals_engine():
         hist.append(u)
         ul = hist[j - plan.d] if j - plan.d >= 0 else 0.0
         ue = hist[j - plan.d - 1] if j - plan.d - 1 >= 0 else 0.0
-        tq = dm.bias_current_a + dm.torque_noise_a * float(normal_np(kt, j // r))
+        tq = dm.bias_current_a + dm.torque_noise_a * float(normal_np(kn, 2 * (j // r) + 1))
         advance_period(x, slip, ue, ul, dm.gain_factor, tq, plan.Ad, plan.Bd, plan.nsteps, k, cap, fs, visc)
     res = simulate_seeks(SeekSpec.uniform(8.0, 1), system, record=[0])
     np.testing.assert_allclose(pos, res.trajectories[0]["position_tracks"], rtol=0, atol=1e-9)

@@ -207,4 +207,31 @@ def test_bench_reports_both_engines_and_the_roofline():
     assert out["flops_per_step"] == pytest.approx(out["ops_per_step"]["total"]["flops"])
     assert out["gflops_per_core"] == pytest.approx(out["flops_per_step"] / out["cpu_ns_per_step"])
     assert out["fraction_of_peak"] == pytest.approx(out["gflops_per_core"] / out["peak_gflops_per_core"])
-    assert min(out["ns_per_step"], out["scalar_ns_per_step"], out["peak_gflops_per_core"], out["rng_ns_per_step"]) > 0
+    assert min(out["ns_per_step"], out["scalar_ns_per_step"], out["peak_gflops_per_core"], out["rng_ns_per_step"],
+               out["scalar_rng_ns_per_step"]) > 0
+    t = out["ops_per_step"]["total"]
+    assert out["flop_floor_ns_per_step"] == pytest.approx(t["flops"] / out["peak_mul_add_gflops_per_core"])
+    assert out["division_floor_ns_per_step"] == pytest.approx(t["divisions"] * out["division_ns"])
+    assert out["op_floor_ns_per_step"] == pytest.approx(
+        (t["flops"] - t["divisions"] + t["other"]) / out["peak_mul_add_gflops_per_core"]
+        + out["division_floor_ns_per_step"])
+
+
+def test_the_noise_is_counted_from_the_generator_source():
+    """A normal pair, counted by hand from ``rng_kernels``: log 30 flops (f = m - 1, hfsq 2,
+    2 + f, the division, z, w, t1 5, t2 7, R, the result 8, the select's m * 0.5 and k 2),
+    sincos 36 (t, t + 0.5, t - n, x, z; sin 13; cos 18), sqrt(-2 log u1) 2 and the two
+    products 2; plus the exponent's conversion (2) and the two uniforms (4) added from the
+    source: 76 flops, of them 2 slow (the division and the square root)."""
+    from vsme.simulate.opcount import Counted, _python, rng_ops
+    from vsme.simulate.rng_kernels import _log_split, sincos2pi_nb
+
+    ops = rng_ops()
+    assert ops.divisions == 2
+    c: Counter[str] = Counter()
+    _python(sincos2pi_nb)(Counted(0.3, c))
+    assert c["flops"] == 36 and c["other"] == 9  # the floor, 6 comparisons of n, 2 negations
+    c.clear()
+    _python(_log_split)(Counted(1.2, c), Counted(-3.0, c))
+    assert c["flops"] == 30 and c["divisions"] == 1 and c["other"] == 1
+    assert ops.flops == 30 + 36 + 4 + 6

@@ -36,7 +36,8 @@ from numba.extending import models, overload, register_model
 from . import _jit as _numba_setup  # noqa: F401  (the cache directory, before any njit(cache=True))
 
 __all__ = ["LANES", "F64Lanes", "LaneMask", "lane_get", "lane_put", "lane_zero", "where", "lane_floor",
-           "lane_floor_int", "lane_finite", "lane_all", "lane_any", "lane_not", "vec_fma"]
+           "lane_floor_int", "lane_sqrt", "f64_from_bits", "bits_from_f64", "lane_finite", "lane_all", "lane_any",
+           "lane_not", "vec_fma"]
 
 #: Seeks per lane block: two AVX-512 registers of doubles (four AVX2 registers), so that
 #: two independent instruction streams hide the latency of each operation.
@@ -169,7 +170,7 @@ def _unary_intrinsic(llvm_name: str) -> Any:
     return _op
 
 
-_vfabs, _vfloor = _unary_intrinsic("fabs"), _unary_intrinsic("floor")
+_vfabs, _vfloor, _vsqrt = _unary_intrinsic("fabs"), _unary_intrinsic("floor"), _unary_intrinsic("sqrt")
 
 
 @intrinsic
@@ -212,6 +213,23 @@ def _vstore(typingctx: Any, arr: Any, row: Any, v: Any) -> Any:
         builder.store(args[2], _row_pointer(context, builder, sig.args[0], args[0], row), align=8)
         return context.get_dummy_value()
     return types.none(arr, row, VEC), codegen
+
+
+@intrinsic
+def f64_from_bits(typingctx: Any, b: Any) -> Any:
+    """The double whose IEEE bit pattern is the uint64 ``b`` (a scalar bit move; NumPy's
+    ``view(np.float64)``)."""
+    def codegen(context: Any, builder: Any, sig: Any, args: Any) -> Any:
+        return builder.bitcast(args[0], ir.DoubleType())
+    return types.float64(types.uint64), codegen
+
+
+@intrinsic
+def bits_from_f64(typingctx: Any, x: Any) -> Any:
+    """The IEEE bit pattern of the double ``x`` as a uint64 (NumPy's ``view(np.uint64)``)."""
+    def codegen(context: Any, builder: Any, sig: Any, args: Any) -> Any:
+        return builder.bitcast(args[0], ir.IntType(64))
+    return types.uint64(types.float64), codegen
 
 
 # ----------------------------------------------------------------------------- operators
@@ -301,6 +319,13 @@ def lane_floor(x: Any) -> Any:
     return np.floor(x)
 
 
+def lane_sqrt(x: Any) -> Any:
+    """``math.sqrt(x)``, correctly rounded (IEEE), per lane (in Python, a number's own
+    ``sqrt`` method if it has one: the operation counter's)."""
+    own = getattr(x, "sqrt", None)
+    return own() if own is not None else math.sqrt(x)
+
+
 def lane_floor_int(x: Any) -> Any:
     """``math.floor(x)``: the floor through a 64-bit integer (numba's ``math.floor``),
     as lanes of floats for lanes."""
@@ -373,6 +398,13 @@ def _lane_floor_ol(x: Any) -> Any:
     if _is_vec(x):
         return lambda x: _vfloor(x)
     return lambda x: np.floor(x)
+
+
+@overload(lane_sqrt, strict=False)
+def _lane_sqrt_ol(x: Any) -> Any:
+    if _is_vec(x):
+        return lambda x: _vsqrt(x)
+    return lambda x: math.sqrt(x)
 
 
 @intrinsic

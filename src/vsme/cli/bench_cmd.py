@@ -102,10 +102,14 @@ def _lines(out: dict[str, Any]) -> list[str]:
         f"{'yes' if out['engines_identical'] else 'NO'}",
         f"  roofline: {out['flops_per_step']:.1f} flops/step (" + ", ".join(
             f"{k} {v['flops']:.1f}" for k, v in ops["sections"].items()) + f"), {t['divisions']:.2f} divisions, "
-        f"{t['libm']:.2f} log/sincos calls",
+        f"{t['other']:.1f} other operations",
         f"            peak {peak:.1f} GFLOP/s/core with FMA, {out['peak_mul_add_gflops_per_core']:.1f} as "
-        f"multiply + add; random numbers {out['rng_ns_per_step']:.1f} ns/step, divisions "
-        f"{out['divisions_ns_per_step']:.1f} ns/step",
+        f"multiply + add; divisions {out['divisions_ns_per_step']:.1f} ns/step",
+        f"            floors per step: flops {out['flop_floor_ns_per_step']:.1f} ns, every lane operation "
+        f"{out['op_floor_ns_per_step']:.1f} ns (divisions {out['division_floor_ns_per_step']:.1f} of it), "
+        f"against {out['cpu_ns_per_step']:.1f} CPU ns measured",
+        f"            noise generator {out['rng_ns_per_step']:.2f} ns/step drawn for a block of lanes at once, "
+        f"{out['scalar_rng_ns_per_step']:.2f} ns/step one seek at a time",
     ]
     asm = out["lane_kernel_asm"]
     if asm is not None:

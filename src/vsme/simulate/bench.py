@@ -41,17 +41,17 @@ from ..runtime.kernel import step as step_nb
 from ..runtime.params import S_MODE, new_state
 from ..runtime.reference import profile
 from .controllers import generated
-from .rng import normal_np, seek_key
+from .rng import STREAM_NOISE, normal_pair_np, seek_key
 from .seeks import SeekSpec, recorded_seek, simulate_seeks
 from .system import SeekSystem
 
 __all__ = ["run_bench", "python_control_loop", "NS_PER_STEP_TARGET", "TARGET_PEAK_GFLOPS",
-           "PYTHON_CONTROL_RATIO_TARGET", "step_target_ns"]
+           "PYTHON_CONTROL_RATIO_TARGET", "step_target_ns", "roofline_floors"]
 
 #: The benchmark's target: CPU nanoseconds per controller step (process CPU time / steps, so
 #: that a wait for a core on a shared machine does not count) of the engine campaigns use, on
 #: a core whose measured peak is :data:`TARGET_PEAK_GFLOPS`.
-NS_PER_STEP_TARGET = 40.0
+NS_PER_STEP_TARGET = 12.0
 #: The peak (GFLOP/s per core with FMA, :func:`vsme.simulate.roofline.peak_gflops`) of the
 #: machine :data:`NS_PER_STEP_TARGET` was set on; on another machine the target scales with
 #: the peak measured there (:func:`step_target_ns`).
@@ -93,10 +93,10 @@ def python_control_loop(
     n_p, N, n_c = plan.C.size, slip_k.size, d.model.n
     ncs = new_state(n_c, n_notch=len(d.notches)).size
     H = int(plan.d) + 2
-    kp = seek_key(seed, seek_id, 0)
-    kt = seek_key(seed, seek_id, 1)
-    pes_noise = normal_np(kp, np.arange(n_upd // r + 1)) * dm.pes_noise_tracks
-    trq_noise = normal_np(kt, np.arange(n_upd // r + 1)) * dm.torque_noise_a
+    # frame k: normal pair k of the seek's noise stream (cosine: PES, sine: torque)
+    zp, zt = normal_pair_np(seek_key(seed, seek_id, STREAM_NOISE), np.arange(n_upd // r + 1))
+    pes_noise = zp * dm.pes_noise_tracks
+    trq_noise = zt * dm.torque_noise_a
     step: Any = step_nb if compiled else step_nb.py_func
     modal = bool(plan.block2)
     plant_fn: Any = advance_period_modal if modal else advance_period
@@ -168,6 +168,24 @@ def step_target_ns(peak_gflops: float) -> float:
     return NS_PER_STEP_TARGET * TARGET_PEAK_GFLOPS / float(peak_gflops)
 
 
+def roofline_floors(total: dict[str, float], peak_mul_add_gflops: float, division_ns: float) -> dict[str, float]:
+    """The floors of one control update on one core, in ns per step per lane.
+
+    ``flop_floor_ns_per_step``: every flop (additions, subtractions, multiplications,
+    divisions, square roots) at the core's multiply-plus-add peak, the ceiling of code
+    that may not contract. ``op_floor_ns_per_step``: every floating-point lane operation
+    (the flops other than divisions and square roots, and the comparisons, ``abs``,
+    negations and floors) at that peak, plus the divisions and square roots at their own
+    measured throughput (``division_floor_ns_per_step``, included).
+    """
+    flops, div, other = total["flops"], total["divisions"], total["other"]
+    per_ns = peak_mul_add_gflops  # operations per ns per core
+    div_floor = div * division_ns
+    return {"flop_floor_ns_per_step": flops / per_ns,
+            "op_floor_ns_per_step": (flops - div + other) / per_ns + div_floor,
+            "division_floor_ns_per_step": div_floor}
+
+
 def _silent(stage: str) -> None:
     """The default progress callback of :func:`run_bench`: says nothing."""
 
@@ -224,7 +242,9 @@ def run_bench(n_seeks: int = 10_000, duration_s: float = 0.01, distance_tracks: 
     peak = peak_gflops(fused=True)
     peak_mul_add = peak_gflops(fused=False)
     rng_ns = rng_ns_per_update(steps_per_seek, r)
+    scalar_rng_ns = rng_ns_per_update(steps_per_seek, r, lanes=False)
     div_ns = division_ns()
+    floors = roofline_floors(ops["total"], peak_mul_add, div_ns)
     # python-control, same loop, one seek: plain-Python update function, and calling
     # the compiled kernels
     pc = {}
@@ -295,6 +315,8 @@ def run_bench(n_seeks: int = 10_000, duration_s: float = 0.01, distance_tracks: 
         "fraction_of_peak": gflops["lanes"] / peak,
         "scalar_fraction_of_peak": gflops["scalar"] / peak,
         "rng_ns_per_step": rng_ns,
+        "scalar_rng_ns_per_step": scalar_rng_ns,
+        **floors,
         "division_ns": div_ns,
         "divisions_ns_per_step": div_ns * ops["total"]["divisions"],
         "lane_kernel_asm": asm_summary,

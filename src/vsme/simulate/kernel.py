@@ -22,6 +22,7 @@ from .. import _jit as _numba_setup  # noqa: F401  (the cache directory, before 
 from ..plant.kernels import advance_period, advance_period_modal
 from ..runtime.kernel import reference_acceleration, reference_state, step
 from ..runtime.params import HDR, P_NNOTCH, S_HDR, S_MODE, S_RU_NEXT, S_RU_NOW, S_V, S_ZHAT
+from .rng import STREAM_NOISE
 from .rng_kernels import key_nb, normal_pair_nb
 
 if TYPE_CHECKING:
@@ -112,8 +113,7 @@ def _one_seek(b, cp, plant, loop, batch, inputs, seed, outputs):  # pragma: no c
     cs = np.zeros(S_HDR + 2 * n_c + 2 * int(cp[P_NNOTCH]) + _CONTROLLER_SCRATCH)
     hist = np.zeros(d + 2)  # ring buffer of DAC outputs: hist[j % (d+2)] = u(j)
     H = d + 2
-    key_pes = key_nb(seed, seek_id, 0)
-    key_trq = key_nb(seed, seek_id, 1)
+    key_noise = key_nb(seed, seek_id, STREAM_NOISE)
     settle_win = loop.settle_window_tracks * track_rad
     hold = loop.settle_hold_s
     off_win = loop.off_track_window_tracks * track_rad
@@ -143,23 +143,16 @@ def _one_seek(b, cp, plant, loop, batch, inputs, seed, outputs):  # pragma: no c
     k = 0  # frame index j // r
     hp = 0  # ring-buffer slot of u(j)
     rpn, rvn = reference_state(0.0, dist, tseek)
-    zp = zp1 = zt = zt1 = 0.0
+    zp = zt = 0.0
     for j in range(n_upd):
         t = j * Tm
         ypos = 0.0
         for col in range(n_p):
             ypos += Cp[col] * x[col]
         if i == 0:
-            # noise of frame k: normals number k of the PES and torque streams, drawn in
-            # Box-Muller pairs (counters 2p, 2p + 1) shared by frames 2p and 2p + 1
-            if (k & 1) == 0:
-                zp0, zp1 = normal_pair_nb(key_pes, k >> 1)
-                zt0, zt1 = normal_pair_nb(key_trq, k >> 1)
-                zp = zp0
-                zt = zt0
-            else:
-                zp = zp1
-                zt = zt1
+            # noise of frame k: normal pair k of the seek's noise stream, the cosine
+            # output the PES noise, the sine output the torque noise
+            zp, zt = normal_pair_nb(key_noise, k)
             yt = ypos * inv_tr
             if pes_noise > 0.0:
                 yt += pes_noise * dlevel * zp

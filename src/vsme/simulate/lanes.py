@@ -14,8 +14,9 @@ settle and off-track bookkeeping) are selects.
 Lanes stay in step: every seek has a whole number of frames, so a lane whose seek ends
 (or diverges, then masked until the frame ends) is refilled with the next seek of its
 block's queue at the next frame start; a lane with nothing left idles, masked. The
-random numbers (Box-Muller, ``log``/``cos``/``sin`` of the C library) are drawn lane by
-lane, exactly as the scalar engine draws them. Threads run blocks in parallel
+random numbers (Box-Muller with vsme's own ``log`` and ``sincos``,
+:mod:`vsme.simulate.rng`) are drawn for all lanes of a block at once, in SIMD registers,
+bit for bit as the scalar engine draws them one seek at a time. Threads run blocks in parallel
 (``prange``), each block its share of the batch, longest seeks first.
 
 Every lane performs the scalar engine's operations in the same order (no fast-math,
@@ -41,7 +42,8 @@ from ..plant.kernels import advance_period_modal
 from ..runtime.kernel import reference_acceleration, reference_state, step
 from ..runtime.params import HDR, P_LAG, P_NNOTCH, S_HDR, S_MODE, S_RU_NEXT, S_RU_NOW, S_ZHAT
 from .kernel import make_batch, pack, write_metrics
-from .rng_kernels import key_nb, normal_pair_nb
+from .rng import STREAM_NOISE
+from .rng_kernels import key_nb, normal_pairs_lanes
 
 if TYPE_CHECKING:
     from .seeks import SeekSpec
@@ -168,10 +170,8 @@ def _run_block(cp, plant, loop, batch, seed, out, order):  # pragma: no cover - 
     F = np.zeros((NF, LANES))
     seek = np.full(LANES, -1, dtype=np.int64)  # batch index of each lane's seek, -1: idle
     frame = np.zeros(LANES, dtype=np.int64)
-    key_pes = np.zeros(LANES, dtype=np.uint64)
-    key_trq = np.zeros(LANES, dtype=np.uint64)
-    zp_odd = np.zeros(LANES)
-    zt_odd = np.zeros(LANES)
+    key_noise = np.zeros(LANES, dtype=np.uint64)
+    W = np.zeros((3, LANES))  # scratch of the noise draw
     nxt = 0
     i = 0
     hp = 0
@@ -190,23 +190,15 @@ def _run_block(cp, plant, loop, batch, seed, out, order):  # pragma: no cover - 
                         _load(F, X, SL, CS, lane, b, batch, plant, loop)
                         seek[lane] = b
                         frame[lane] = 0
-                        key_pes[lane] = key_nb(seed, batch.seek_id[b], 0)
-                        key_trq[lane] = key_nb(seed, batch.seek_id[b], 1)
+                        key_noise[lane] = key_nb(seed, batch.seek_id[b], STREAM_NOISE)
                 if seek[lane] >= 0:
                     busy += 1
-                    # noise of frame k: normals number k of the PES and torque streams,
-                    # Box-Muller pairs shared by frames 2p and 2p + 1
-                    k = frame[lane]
-                    if (k & 1) == 0:
-                        zp0, zp_odd[lane] = normal_pair_nb(key_pes[lane], k >> 1)
-                        zt0, zt_odd[lane] = normal_pair_nb(key_trq[lane], k >> 1)
-                        F[F_ZP, lane] = zp0
-                        F[F_ZT, lane] = zt0
-                    else:
-                        F[F_ZP, lane] = zp_odd[lane]
-                        F[F_ZT, lane] = zt_odd[lane]
             if busy == 0:
                 break
+            # noise of frame k of every lane at once: normal pair k of its seek's noise
+            # stream, the cosine output the PES noise, the sine output the torque noise (an
+            # idle lane draws too; its noise level is zero)
+            normal_pairs_lanes(key_noise, frame, W, F, F_ZP, F_ZT)
         ypos = lane_zero(X)
         for q in range(n_p):
             ypos += Cp[q] * lane_get(X, q)

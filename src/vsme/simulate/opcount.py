@@ -17,6 +17,7 @@ update of a workload, the numerator of the benchmark's roofline.
 from __future__ import annotations
 
 import math
+import types
 from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -29,7 +30,8 @@ from ..runtime.kernel import reference_acceleration, reference_state, step
 from ..runtime.params import S_MODE, S_SETTLE_FRAMES
 from .system import SeekSystem
 
-__all__ = ["Counted", "count_ops", "OpCount", "controller_ops", "plant_ops", "reference_ops", "engine_ops", "step_ops"]
+__all__ = ["Counted", "count_ops", "OpCount", "controller_ops", "plant_ops", "reference_ops", "engine_ops", "rng_ops",
+           "step_ops"]
 
 
 def _divide(a: float, b: float) -> float:
@@ -117,6 +119,16 @@ class Counted:
 
     __hash__ = None  # type: ignore[assignment]
 
+    def floor(self) -> Counted:
+        """``np.floor`` of a Counted (NumPy calls this method on an object)."""
+        return self.__floor__()
+
+    def sqrt(self) -> Counted:
+        """The square root (a flop, and a slow one: counted with the divisions)."""
+        self.c["flops"] += 1
+        self.c["divisions"] += 1
+        return Counted(math.sqrt(self.v), self.c)
+
     def __float__(self) -> float:
         return self.v
 
@@ -143,25 +155,35 @@ class OpCount:
         Of which divisions and square roots (the long-latency, low-throughput ones).
     other : float
         Comparisons, ``abs``, negations, floors (selects and moves are not counted).
-    libm : float
-        Calls of the C library's ``log`` and ``sincos`` (the Box-Muller transform).
     """
 
     flops: float = 0.0
     divisions: float = 0.0
     other: float = 0.0
-    libm: float = 0.0
 
     def __add__(self, o: OpCount) -> OpCount:
-        return OpCount(self.flops + o.flops, self.divisions + o.divisions, self.other + o.other, self.libm + o.libm)
+        return OpCount(self.flops + o.flops, self.divisions + o.divisions, self.other + o.other)
 
     def scaled(self, w: float) -> OpCount:
         """Every count times ``w``."""
-        return OpCount(self.flops * w, self.divisions * w, self.other * w, self.libm * w)
+        return OpCount(self.flops * w, self.divisions * w, self.other * w)
 
     def as_dict(self) -> dict[str, float]:
         """The counts as a JSON-ready dict."""
-        return {"flops": self.flops, "divisions": self.divisions, "other": self.other, "libm": self.libm}
+        return {"flops": self.flops, "divisions": self.divisions, "other": self.other}
+
+
+def _python(fn: Any) -> Callable[..., Any]:
+    """The plain-Python source of a numba kernel, with the kernels it calls (by a global
+    name) also their plain-Python source, so that :class:`Counted` numbers run through."""
+    from numba.core.registry import CPUDispatcher
+
+    f = fn.py_func if isinstance(fn, CPUDispatcher) else fn
+    g = dict(f.__globals__)
+    for name in f.__code__.co_names:
+        if isinstance(g.get(name), CPUDispatcher):
+            g[name] = _python(g[name])
+    return types.FunctionType(f.__code__, g, f.__name__, f.__defaults__, f.__closure__)
 
 
 def count_ops(fn: Callable[..., Any], *args: Any) -> OpCount:
@@ -228,10 +250,9 @@ def engine_ops(system: SeekSystem) -> tuple[OpCount, OpCount]:
     torque input ``bias + noise level z`` (3); with modelled delay the reference currents'
     arguments and scaling (7, two divisions by ``Kf``; without it they are not used, and
     the lane engine does not compute them). Per frame: the PES ``y / track``, noise, ADC
-    rounding and back to rad (up to 8, one division), and the noise itself: two
-    Box-Muller pairs every other frame, each two uniforms (2 operations each),
-    ``sqrt(-2 log u1)`` (2 and a square root), ``2 pi u2`` (1) and ``rad cos``, ``rad sin``
-    (2): 9 flops, a ``log`` and a ``sincos`` per pair, one pair per frame on average.
+    rounding and back to rad (up to 8, one division), and the noise itself: a
+    Box-Muller pair per frame, counted from the generator's own source
+    (:func:`rng_ops`).
     """
     n_p = system.plan.C.size
     n_c = system.design.model.n
@@ -241,8 +262,20 @@ def engine_ops(system: SeekSystem) -> tuple[OpCount, OpCount]:
         update = update + OpCount(flops=7 + 2, divisions=2)
     frame = OpCount(flops=2 + (3 if dm.pes_noise_tracks > 0 else 0) + (3 if dm.pes_lsb_tracks > 0 else 0),
                     divisions=1 if dm.pes_lsb_tracks > 0 else 0, other=1)
-    rng = OpCount(flops=9.0, divisions=1.0, libm=2.0)
-    return update, frame + rng
+    return update, frame + rng_ops()
+
+
+def rng_ops() -> OpCount:
+    """Operations of one normal pair (:mod:`vsme.simulate.rng`), counted by running the
+    floating-point part of the generator's source (``log``, ``sqrt``, ``sincos``, the
+    products) on :class:`Counted` numbers; the exponent's conversion to a float (2), and
+    the two uniforms (``(v - 1) + 2**-53``: 2 each) are added from the source. Bit moves
+    and the integer hash are not floating-point operations and are not counted."""
+    from .rng_kernels import _box_muller
+
+    c: Counter[str] = Counter()
+    _python(_box_muller)(Counted(1.2, c), Counted(-3.0, c), Counted(0.3, c))
+    return OpCount(float(c["flops"]) + 2.0 + 4.0, float(c["divisions"]), float(c["other"]))
 
 
 def _lag(system: SeekSystem) -> bool:

@@ -8,9 +8,9 @@ counted):
 * :func:`peak_gflops`: independent chains of multiply-adds on :data:`~vsme._simd.LANES`
   doubles, fused (``llvm.fma``, the hardware peak) or as a multiplication and an
   addition (the ceiling of code that may not contract, as the engine may not);
-* :func:`rng_ns_per_update`: the engine's normal numbers of a workload (two streams, a
-  Box-Muller pair per frame, ``log`` and ``sincos`` of the C library), drawn as the
-  engines draw them;
+* :func:`rng_ns_per_update`: the engine's normal numbers of a workload (a Box-Muller
+  pair per frame with vsme's own ``log`` and ``sincos``), drawn as the engines draw
+  them: a block of lanes at once, or one seek at a time;
 * :func:`division_ns`: independent lane divisions, per lane;
 * :func:`lane_asm_summary`: the lane engine's block kernel compiled afresh and its
   double-precision arithmetic instructions counted by register width.
@@ -27,7 +27,7 @@ import numpy as np
 
 from .. import _jit as _numba_setup  # noqa: F401  (the cache directory, before any njit(cache=True))
 from .._simd import LANES, lane_get, lane_put, vec_fma
-from .rng_kernels import key_nb, normal_pair_nb
+from .rng_kernels import key_nb, normal_pair_nb, normal_pairs_lanes
 
 __all__ = ["peak_gflops", "rng_ns_per_update", "division_ns", "lane_asm_summary"]
 
@@ -64,12 +64,29 @@ def _divide(w, n):  # pragma: no cover - compiled
 def _draw(seed, n_seeks, frames):  # pragma: no cover - compiled
     acc = 0.0
     for s in range(n_seeks):
-        kp = key_nb(seed, s, 0)
-        kt = key_nb(seed, s, 1)
-        for p in range((frames + 1) // 2):
-            z0, z1 = normal_pair_nb(kp, p)
-            w0, w1 = normal_pair_nb(kt, p)
-            acc += z0 + z1 + w0 + w1
+        kn = key_nb(seed, s, 0)
+        for p in range(frames):
+            z0, z1 = normal_pair_nb(kn, p)
+            acc += z0 + z1
+    return acc
+
+
+@numba.njit(cache=True, nogil=True)
+def _draw_lanes(seed, n_blocks, frames):  # pragma: no cover - compiled
+    keys = np.empty(LANES, dtype=np.uint64)
+    pairs = np.zeros(LANES, dtype=np.int64)
+    out = np.zeros((2, LANES))
+    W = np.zeros((3, LANES))
+    acc = 0.0
+    for g in range(n_blocks):
+        for lane in range(LANES):
+            keys[lane] = key_nb(seed, g * LANES + lane, 0)
+        for p in range(frames):
+            for lane in range(LANES):
+                pairs[lane] = p
+            normal_pairs_lanes(keys, pairs, W, out, 0, 1)
+            for lane in range(LANES):
+                acc += out[0, lane] + out[1, lane]
     return acc
 
 
@@ -108,10 +125,17 @@ def division_ns(n: int = 500_000, repeats: int = 5) -> float:
     return wall / (4 * LANES * n) * 1e9
 
 
-def rng_ns_per_update(updates_per_seek: int, r: int, n_seeks: int = 2000, repeats: int = 3) -> float:
+def rng_ns_per_update(updates_per_seek: int, r: int, n_seeks: int = 2000, repeats: int = 3,
+                      lanes: bool = True) -> float:
     """Nanoseconds per control update that one core spends drawing a seek's PES and
-    torque noise (what both engines draw, lane by lane)."""
+    torque noise: a normal pair per frame, for a block of lanes at once as the lane
+    engine draws them (``lanes``), or one seek at a time as the scalar engine does."""
     frames = updates_per_seek // r
+    if lanes:
+        blocks = max(1, n_seeks // LANES)
+        _draw_lanes(0, 1, 2)
+        wall = _best(lambda: _draw_lanes(0, blocks, frames), repeats)
+        return wall / (blocks * LANES * updates_per_seek) * 1e9
     _draw(0, 1, 2)
     wall = _best(lambda: _draw(0, n_seeks, frames), repeats)
     return wall / (n_seeks * updates_per_seek) * 1e9
