@@ -37,7 +37,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .. import _jit as _numba_setup  # noqa: F401  (the cache directory, before any njit(cache=True))
-from .._simd import LANES, lane_finite, lane_floor_int, lane_get, lane_not, lane_put, lane_zero, where
+from .._simd import LANES, lane_any, lane_finite, lane_floor_int, lane_get, lane_not, lane_put, lane_zero, where
 from ..plant.kernels import advance_period_modal
 from ..runtime.kernel import reference_acceleration, reference_state, step
 from ..runtime.params import HDR, P_LAG, P_NNOTCH, S_HDR, S_MODE, S_RU_NEXT, S_RU_NOW, S_ZHAT
@@ -55,8 +55,8 @@ __all__ = ["run_lanes", "run_lanes_kernel", "lane_groups", "supports", "LANES"]
 # reference, the noise of the frame and the streaming metrics of _one_seek
 (F_DIST, F_TSEEK, F_NUPD, F_GAIN, F_FSCALE, F_DLEVEL, F_BIAS, F_DIVLIM, F_OFFT0, F_OFFT1, F_J, F_ACTIVE, F_YMEAS,
  F_RPN, F_RVN, F_ZP, F_ZT, F_STATUS, F_EPOS, F_SETTLE_T, F_IN_SINCE, F_SETTLED, F_NAFTER, F_S2AFTER, F_PKAFTER,
- F_S2EST, F_PKU, F_PKZ, F_OFFPK, F_FINE_SINCE, F_FINE_T) = range(31)
-NF = 31
+ F_S2EST, F_PKU, F_PKZ, F_OFFPK, F_FINE_SINCE, F_FINE_T, F_PES) = range(32)
+NF = 32
 
 
 @numba.njit(cache=True, nogil=True)
@@ -110,7 +110,6 @@ def _bookkeeping(F, t, ae, act, plant, loop):  # pragma: no cover - compiled
     """The settle and seek-failure metrics of one update, per lane (selects), for the
     lanes ``act`` still running: _one_seek's branches in the same order."""
     track_rad = plant.track_rad
-    target = lane_get(F, F_DIST)
     tseek = lane_get(F, F_TSEEK)
     # settle: inside the window from settle_t to the end of the record, for at least the
     # hold time; leaving the window after settling undoes it
@@ -127,7 +126,7 @@ def _bookkeeping(F, t, ae, act, plant, loop):  # pragma: no cover - compiled
     lane_put(F, F_SETTLED, where(newly, 1.0, where(undo, 0.0, lane_get(F, F_SETTLED))))
     lane_put(F, F_SETTLE_T, where(undo, math.inf, lane_get(F, F_SETTLE_T)))
     both = act & was & lane_not(undo)  # settled before and after this update
-    pes = (lane_get(F, F_YMEAS) - target) / track_rad
+    pes = lane_get(F, F_PES)  # (y_meas - target) / track, computed when the measurement is
     apes = abs(pes)
     pk = where(undo, 0.0, lane_get(F, F_PKAFTER))
     lane_put(F, F_PKAFTER, where(both & (apes > pk), apes, pk))
@@ -137,16 +136,19 @@ def _bookkeeping(F, t, ae, act, plant, loop):  # pragma: no cover - compiled
     lane_put(F, F_NAFTER, where(both, na + 1.0, na))
     # seek failure test (paper Sec. 3.2): after the seek mode the head must be held within
     # +-window for the hold time, that hold beginning no later than the deadline
+    # (both parts change nothing when no lane is concerned: a branch for the whole block)
     fine_t = lane_get(F, F_FINE_T)
     c = act & (t >= tseek) & (fine_t == math.inf)
-    inoff = ae <= loop.off_track_window_tracks * track_rad
-    fine_since = lane_get(F, F_FINE_SINCE)
-    fine_since = where(c & inoff & (fine_since < 0.0), t, fine_since)
-    lane_put(F, F_FINE_T, where(c & inoff & (t - fine_since >= loop.off_track_hold_s), fine_since, fine_t))
-    lane_put(F, F_FINE_SINCE, where(c & lane_not(inoff), -1.0, fine_since))
-    off_pk = lane_get(F, F_OFFPK)
-    late = (t >= lane_get(F, F_OFFT0)) & (t <= lane_get(F, F_OFFT1))
-    lane_put(F, F_OFFPK, where(act & late & (ae > off_pk), ae, off_pk))
+    if lane_any(c):
+        inoff = ae <= loop.off_track_window_tracks * track_rad
+        fine_since = lane_get(F, F_FINE_SINCE)
+        fine_since = where(c & inoff & (fine_since < 0.0), t, fine_since)
+        lane_put(F, F_FINE_T, where(c & inoff & (t - fine_since >= loop.off_track_hold_s), fine_since, fine_t))
+        lane_put(F, F_FINE_SINCE, where(c & lane_not(inoff), -1.0, fine_since))
+    late = act & (t >= lane_get(F, F_OFFT0)) & (t <= lane_get(F, F_OFFT1))
+    if lane_any(late):
+        off_pk = lane_get(F, F_OFFPK)
+        lane_put(F, F_OFFPK, where(late & (ae > off_pk), ae, off_pk))
 
 
 @numba.njit(cache=True, nogil=True)
@@ -208,7 +210,9 @@ def _run_block(cp, plant, loop, batch, seed, out, order):  # pragma: no cover - 
                 yt += pes_noise * lane_get(F, F_DLEVEL) * lane_get(F, F_ZP)
             if pes_lsb > 0.0:
                 yt = lane_floor_int(yt / pes_lsb + 0.5) * pes_lsb
-            lane_put(F, F_YMEAS, yt * track_rad)
+            y_meas = yt * track_rad
+            lane_put(F, F_YMEAS, y_meas)
+            lane_put(F, F_PES, (y_meas - lane_get(F, F_DIST)) / track_rad)
         jj = lane_get(F, F_J)
         t = jj * Tm
         dist = lane_get(F, F_DIST)
