@@ -31,7 +31,9 @@ KERNEL_SOURCES: tuple[str, ...] = (
     "runtime/reference.py",
     "simulate/kernel.py",
     "simulate/lanes.py",
+    "simulate/packing.py",
     "simulate/rng_kernels.py",
+    "simulate/status.py",
 )
 
 

@@ -48,43 +48,23 @@ from .._errors import ConfigError
 from ..config.follow import FOLLOW_ENGINES
 from .disturbance_gen import FollowInputs, RecordWindow
 from .follow_run import RecordStats
+from .follow_system import FollowSystem, engine_reason
+from .follow_system import resolve_engine as resolve_engine
+from .status import STATUS_DIVERGED, STATUS_SATURATED
 
 if TYPE_CHECKING:
     from ..plant.secondary import Case
-    from .follow_system import FollowSystem
     from .system import SeekSystem
 
-__all__ = ["engine_record", "engine_reason", "resolve_engine", "case_seek_system", "ENGINES", "EXACT_BITS",
-           "MAX_ENGINE_UPDATES"]
+# engine_reason and resolve_engine are defined in .follow_system (FollowSystem.engine needs
+# them, and this module needs FollowSystem) and importable from here as before
+__all__ = ["engine_record", "case_seek_system", "ENGINES", "EXACT_BITS", "MAX_ENGINE_UPDATES"]
 
 Array = NDArray[np.float64]
 
 #: ``[follow] engine``: ``seek`` (this module), ``linear`` (the exact lifted linear loop),
 #: ``auto`` (the seek engine wherever it can run the loop).
 ENGINES = FOLLOW_ENGINES
-
-
-def engine_reason(fs: FollowSystem) -> str:
-    """Why the seek engine cannot run the records of ``fs`` (empty when it can)."""
-    if fs.secondary is not None:
-        return "the seek engine drives the VCM alone (the drive has a [secondary] actuator)"
-    if fs.seek is None:
-        return "the seek engine runs vsme's design ([controller] kind = \"user\")"
-    if fs.disturbances.generator == "benchmark":
-        return "the seek engine runs whole PES frames ([disturbance] generator = \"benchmark\" does not)"
-    return ""
-
-
-def resolve_engine(fs: FollowSystem) -> str:
-    """The engine ``[follow] engine`` names for ``fs`` (``auto`` resolved); an error
-    naming the key when ``seek`` is asked for a loop it cannot run."""
-    asked = fs.settings.engine
-    why = engine_reason(fs)
-    if asked == "seek" and why:
-        raise ConfigError("follow.engine", f"cannot be seek: {why}; use linear or auto")
-    if asked == "auto":
-        return "linear" if why else "seek"
-    return asked
 
 
 #: Most control updates of one record on the seek engine (its trajectory, ten channels
@@ -126,7 +106,6 @@ def engine_record(system: SeekSystem, fi: FollowInputs, window: RecordWindow, *,
     diverge_tracks : float
         ``[follow] diverge_tracks``.
     """
-    from .kernel import STATUS_DIVERGED, STATUS_SATURATED
     from .seeks import SeekSpec, simulate_seeks
 
     mdl = system.design.model

@@ -30,7 +30,7 @@ from .system import SeekSystem
 if TYPE_CHECKING:
     from ..design.margins import LoopMargins
 
-__all__ = ["FollowSettings", "FollowSystem", "STAGES"]
+__all__ = ["FollowSettings", "FollowSystem", "engine_reason", "resolve_engine", "STAGES"]
 
 #: The loops whose margins are reported: the whole loop, the secondary stage alone
 #: (the VCM's inputs cut) and the VCM stage with the secondary loop closed,
@@ -133,9 +133,7 @@ class FollowSystem:
     @property
     def engine(self) -> str:
         """``seek`` or ``linear``: what runs the records (``[follow] engine``,
-        :func:`vsme.simulate.follow_engine.resolve_engine`)."""
-        from .follow_engine import resolve_engine
-
+        :func:`resolve_engine`)."""
         return resolve_engine(self)
 
     @property
@@ -207,3 +205,27 @@ class FollowSystem:
     def three_sigma_pct(self, var_rad2: float) -> float:
         """3-sigma (% of the track pitch) of a variance in rad^2."""
         return 300.0 * math.sqrt(max(var_rad2, 0.0)) / self.track_rad
+
+
+def engine_reason(fs: FollowSystem) -> str:
+    """Why the seek engine (:mod:`vsme.simulate.follow_engine`) cannot run the records of
+    ``fs`` (empty when it can)."""
+    if fs.secondary is not None:
+        return "the seek engine drives the VCM alone (the drive has a [secondary] actuator)"
+    if fs.seek is None:
+        return "the seek engine runs vsme's design ([controller] kind = \"user\")"
+    if fs.disturbances.generator == "benchmark":
+        return "the seek engine runs whole PES frames ([disturbance] generator = \"benchmark\" does not)"
+    return ""
+
+
+def resolve_engine(fs: FollowSystem) -> str:
+    """The engine ``[follow] engine`` names for ``fs`` (``auto`` resolved); an error
+    naming the key when ``seek`` is asked for a loop it cannot run."""
+    asked = fs.settings.engine
+    why = engine_reason(fs)
+    if asked == "seek" and why:
+        raise ConfigError("follow.engine", f"cannot be seek: {why}; use linear or auto")
+    if asked == "auto":
+        return "linear" if why else "seek"
+    return asked

@@ -5,13 +5,15 @@ measurement (noise, ADC) and the controller's :func:`vsme.runtime.kernel.step`, 
 keeps only streaming metrics (O(1) memory per seek) plus, optionally, a trajectory.
 Seeks run in parallel (``prange``); each draws its random numbers from counters
 keyed by ``(seed, seek_id)``, so results do not depend on batch composition.
+
+The kernel's inputs and its metrics row (:mod:`vsme.simulate.packing`) and the status
+codes (:mod:`vsme.simulate.status`) are shared with the lane engine and live below both.
 """
 
 from __future__ import annotations
 
 import math
 import types
-from collections import namedtuple
 from typing import TYPE_CHECKING, Any
 
 import numba
@@ -22,58 +24,22 @@ from .. import _jit as _numba_setup  # noqa: F401  (the cache directory, before 
 from ..plant.kernels import advance_period, advance_period_modal
 from ..runtime.kernel import reference_acceleration, reference_state, step
 from ..runtime.params import HDR, P_NNOTCH, S_HDR, S_MODE, S_RU_NEXT, S_RU_NOW, S_V, S_ZHAT
+from .packing import CHANNELS as CHANNELS
+from .packing import METRICS as METRICS
+from .packing import Batch as Batch
+from .packing import Inputs, Outputs, make_batch, pack, write_metrics
+from .packing import Loop as Loop
+from .packing import Plant as Plant
 from .rng_kernels import key_nb, normal_pair_nb
+from .status import STATUS_DIVERGED, STATUS_OK, STATUS_SATURATED
 
 if TYPE_CHECKING:
-    from .seeks import SeekSpec
+    from .spec import SeekSpec
     from .system import SeekSystem
 
-__all__ = ["run_batch", "run_batch_kernel", "engine", "make_batch", "write_metrics", "Plant", "Loop", "Batch",
-           "Inputs", "Outputs", "METRICS", "CHANNELS", "STATUS_OK", "STATUS_SATURATED", "STATUS_DIVERGED"]
-
-METRICS = (
-    "settle_time_s",
-    "off_track",
-    "peak_pes_after_settle_tracks",
-    "rms_pes_after_settle_tracks",
-    "rms_estimation_error_tracks",
-    "peak_current_a",
-    "status",
-    "final_error_tracks",
-    "seek_time_s",
-    "peak_abs_zhat_a",
-    "off_track_peak_tracks",
-    "fine_settle_time_s",
-)
-M_SETTLE, M_OFF, M_PKPES, M_RMSPES, M_RMSEST, M_PKU, M_STATUS, M_FINAL, M_TSEEK, M_PKZ, M_OFFPK, M_FINE = range(12)
-CHANNELS = ("t_s", "position_tracks", "reference_tracks", "pes_tracks", "estimation_error_tracks", "zhat_a",
-            "current_a", "v_a", "friction_a", "plant_current_a")
-NCH = len(CHANNELS)
-STATUS_OK, STATUS_SATURATED, STATUS_DIVERGED = 0, 1, 2
-
-#: The simulated drive, discretised (:class:`~vsme.simulate.plan.SubstepPlan`) and its
-#: scalars: sub-step matrices ``Ad`` (2, n_p, n_p), ``Bd`` (2, n_p), ``nsteps`` (2,),
-#: ``block2`` and ``coef`` (2, n_p // 2, 6) of the modal form, output row ``C`` (n_p,),
-#: whole periods of delay ``delay_periods``, friction ``slip_k``/``slip_cap`` (N,) and
-#: ``viscous`` (A/(rad/s)), ``bias_a`` (A), PES ADC step and noise (tracks), torque
-#: noise (A), ``track_rad`` (rad).
-Plant = namedtuple("Plant", ["Ad", "Bd", "nsteps", "block2", "coef", "C", "delay_periods", "slip_k", "slip_cap",
-                             "viscous", "bias_a", "pes_lsb_tracks", "pes_noise_tracks", "torque_noise_a", "track_rad"])
-#: The loop: controller order ``n_c``, ``r``, ``Tm`` (s), the ``[seek]`` metrics, and
-#: for a design with modelled delay the delay ``model_delay_s`` (s) and the nominal
-#: ``vcm_gain`` (rad/(s^2 A)) that give the reference currents of its lag state.
-Loop = namedtuple("Loop", ["n_c", "r", "Tm", "settle_window_tracks", "settle_hold_s", "off_track_window_tracks",
-                           "off_track_timeout_s", "off_track_hold_s", "diverge_tracks", "model_delay_s", "vcm_gain"])
-#: Per-seek arrays (length B): signed distance (rad), reference duration (s), control
-#: updates, VCM gain factor, friction scale, noise level, seek id (uint64).
-Batch = namedtuple("Batch", ["distance_rad", "seek_time_s", "n_updates", "gain", "friction_scale", "noise_level",
-                             "seek_id"])
-#: Tabulated inputs shared by the batch: ``reference`` (n_upd + 1, 2) or empty,
-#: ``excitation_u`` (A per update), ``excitation_y`` (rad per frame).
-Inputs = namedtuple("Inputs", ["reference", "excitation_u", "excitation_y"])
-#: Outputs: ``metrics`` (B, len(METRICS)), ``trajectories`` (rows, n, NCH) and
-#: ``rec_index`` (B,): trajectory row of each seek, -1 if not recorded.
-Outputs = namedtuple("Outputs", ["metrics", "trajectories", "rec_index"])
+# Batch, Loop, Plant, CHANNELS and METRICS (the engines' shared layout) and the status codes
+# are defined in .packing and .status (documented there), and importable from here as before
+__all__ = ["run_batch", "run_batch_kernel", "engine"]
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
@@ -134,7 +100,7 @@ def _one_seek(b, cp, plant, loop, batch, inputs, seed, outputs):  # pragma: no c
     pk_u = 0.0
     pk_z = 0.0
     off_pk = 0.0
-    status = 0
+    status = STATUS_OK
     y_meas = 0.0
     fr = 0.0
     e_pos = 0.0
@@ -185,10 +151,10 @@ def _one_seek(b, cp, plant, loop, batch, inputs, seed, outputs):  # pragma: no c
             cs[S_RU_NOW] = reference_acceleration(t - Tm + td + 0.5 * Tm, dist, tseek) / kf
             cs[S_RU_NEXT] = reference_acceleration(t + td + 0.5 * Tm, dist, tseek) / kf
         u, sat = _controller_update(cp, cs, i, y_meas, rp, rv, rpn, rvn, j, dist, gain, ref_tab)
-        if sat and status == 0:
-            status = 1
+        if sat and status == STATUS_OK:
+            status = STATUS_SATURATED
         if not math.isfinite(u):
-            status = 2
+            status = STATUS_DIVERGED
             break
         au = abs(u)
         if au > pk_u:
@@ -206,7 +172,7 @@ def _one_seek(b, cp, plant, loop, batch, inputs, seed, outputs):  # pragma: no c
         e_pos = ypos - target
         ae = abs(e_pos)
         if ae > div_lim or not math.isfinite(ae):
-            status = 2
+            status = STATUS_DIVERGED
             break
         # settle: inside the window from settle_t to the end of the record, for at
         # least the hold time; leaving the window after settling undoes it
@@ -286,36 +252,6 @@ def _one_seek(b, cp, plant, loop, batch, inputs, seed, outputs):  # pragma: no c
                   e_pos, tseek, pk_z, off_pk, track_rad)
 
 
-@numba.njit(cache=True, nogil=True)
-def write_metrics(out, b, status, settled, settle_t, fine_t, off_t0, n_after, pk_after, s2_after, s2_est, n_upd, pk_u,
-                  e_pos, tseek, pk_z, off_pk, track_rad):  # pragma: no cover - compiled
-    """Row ``b`` of ``out`` (the ``METRICS`` columns) from a finished seek's streaming totals
-    (the scalar and the lane engine): ``status`` 0/1/2 as the seek ended (3 is set
-    here), ``settled`` at the end of the record, ``n_after`` (int) updates and the
-    sum ``s2_after`` and peak ``pk_after`` of the PES (tracks) while settled, ``s2_est``
-    the sum of squared estimation errors over ``n_upd`` updates, errors in rad."""
-    off = 1.0 if fine_t > off_t0 else 0.0
-    if status != 2 and not settled:
-        status = 3  # not inside the settle window (for the hold time) at the end of the record
-    if status == 2:
-        out[b, M_SETTLE] = math.inf
-        out[b, M_OFF] = 1.0
-        out[b, M_FINE] = math.inf
-    else:
-        out[b, M_SETTLE] = settle_t
-        out[b, M_OFF] = off
-        out[b, M_FINE] = fine_t
-    out[b, M_PKPES] = pk_after if n_after > 0 else math.inf
-    out[b, M_RMSPES] = math.sqrt(s2_after / n_after) if n_after > 0 else math.inf
-    out[b, M_RMSEST] = math.sqrt(s2_est / max(1, n_upd))
-    out[b, M_PKU] = pk_u
-    out[b, M_STATUS] = status
-    out[b, M_FINAL] = e_pos / track_rad
-    out[b, M_TSEEK] = tseek
-    out[b, M_PKZ] = pk_z
-    out[b, M_OFFPK] = off_pk / track_rad
-
-
 @numba.njit(cache=True, parallel=True, nogil=True)
 def run_batch_kernel(cp, plant, loop, batch, inputs, seed, outputs):  # pragma: no cover - compiled
     """Run every seek of ``batch`` in parallel (:class:`Plant`, :class:`Loop`,
@@ -358,36 +294,6 @@ def engine(controller: Any = None, parallel: bool = False) -> Any:
             types.FunctionType(run_batch_kernel.py_func.__code__, g, "run_batch_kernel"))
         _ENGINES[(controller.key, parallel)] = got
     return got
-
-
-def pack(system: SeekSystem) -> tuple[NDArray[np.float64], Any, Any]:
-    """The packed controller, :class:`Plant` and :class:`Loop` of a system."""
-    dm, st, mdl = system.drive, system.settings, system.design.model
-    plan = system.plan
-    slip_k, slip_cap, _, visc = dm.friction_arrays()
-    plant = Plant(plan.Ad, plan.Bd, plan.nsteps, bool(plan.block2), plan.modal_coef, plan.C, int(plan.d),
-                  slip_k, slip_cap, float(visc), float(dm.bias_current_a), float(dm.pes_lsb_tracks),
-                  float(dm.pes_noise_tracks), float(dm.torque_noise_a), float(dm.track_rad))
-    loop = Loop(int(mdl.n), int(mdl.r), float(mdl.Tm), float(st.settle_window_tracks), float(st.settle_hold_s),
-                float(st.off_track_window_tracks), float(st.off_track_timeout_s), float(st.off_track_hold_s),
-                float(st.diverge_tracks), float(mdl.delay_s), float(dm.vcm_gain))
-    return system.params, plant, loop
-
-
-def make_batch(system: SeekSystem, distance_rad: NDArray[np.float64], seek_time_s: NDArray[np.float64],
-               n_updates: NDArray[np.int64], spec: SeekSpec) -> Any:
-    """The :class:`Batch` of validated per-seek arrays: the drive's gain factor and
-    friction scale multiply the seeks' own."""
-    _, _, fscale0, _ = system.drive.friction_arrays()
-    return Batch(
-        np.ascontiguousarray(distance_rad, dtype=np.float64),
-        np.ascontiguousarray(seek_time_s, dtype=np.float64),
-        np.ascontiguousarray(n_updates, dtype=np.int64),
-        spec.gain_factor * system.drive.gain_factor,
-        spec.friction_scale * fscale0,
-        spec.disturbance_level,
-        spec.seek_id,
-    )
 
 
 def run_batch(system: SeekSystem, distance_rad: NDArray[np.float64], seek_time_s: NDArray[np.float64],

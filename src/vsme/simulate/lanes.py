@@ -40,11 +40,12 @@ from .._simd import LANES, lane_finite, lane_floor_int, lane_get, lane_not, lane
 from ..plant.kernels import advance_period_modal
 from ..runtime.kernel import reference_acceleration, reference_state, step
 from ..runtime.params import HDR, P_LAG, P_NNOTCH, S_HDR, S_MODE, S_RU_NEXT, S_RU_NOW, S_ZHAT
-from .kernel import make_batch, pack, write_metrics
+from .packing import make_batch, pack, write_metrics
 from .rng_kernels import key_nb, normal_pair_nb
+from .status import STATUS_DIVERGED, STATUS_OK, STATUS_SATURATED
 
 if TYPE_CHECKING:
-    from .seeks import SeekSpec
+    from .spec import SeekSpec
     from .system import SeekSystem
 
 __all__ = ["run_lanes", "run_lanes_kernel", "lane_groups", "supports", "LANES"]
@@ -55,6 +56,8 @@ __all__ = ["run_lanes", "run_lanes_kernel", "lane_groups", "supports", "LANES"]
  F_RPN, F_RVN, F_ZP, F_ZT, F_STATUS, F_EPOS, F_SETTLE_T, F_IN_SINCE, F_SETTLED, F_NAFTER, F_S2AFTER, F_PKAFTER,
  F_S2EST, F_PKU, F_PKZ, F_OFFPK, F_FINE_SINCE, F_FINE_T) = range(31)
 NF = 31
+# the status codes as the float64 rows of F hold them
+_OK, _SATURATED, _DIVERGED = float(STATUS_OK), float(STATUS_SATURATED), float(STATUS_DIVERGED)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -96,7 +99,7 @@ def _load(F, X, SL, CS, lane, b, batch, plant, loop):  # pragma: no cover - comp
 
 @numba.njit(cache=True, nogil=True)
 def _finish(F, lane, b, out, track_rad):  # pragma: no cover - compiled
-    """The metrics of the seek that ran in ``lane`` (the scalar engine's write_metrics)."""
+    """The metrics of the seek that ran in ``lane`` (write_metrics, as the scalar engine writes them)."""
     write_metrics(out, b, int(F[F_STATUS, lane]), F[F_SETTLED, lane] != 0.0, F[F_SETTLE_T, lane], F[F_FINE_T, lane],
                   F[F_OFFT0, lane], int(F[F_NAFTER, lane]), F[F_PKAFTER, lane], F[F_S2AFTER, lane], F[F_S2EST, lane],
                   int(F[F_NUPD, lane]), F[F_PKU, lane], F[F_EPOS, lane], F[F_TSEEK, lane], F[F_PKZ, lane],
@@ -233,9 +236,9 @@ def _run_block(cp, plant, loop, batch, seed, out, order):  # pragma: no cover - 
         u, sat = step(cp, CS, i, lane_get(F, F_YMEAS), rp, rv, rpn, rvn)
         act = lane_get(F, F_ACTIVE) != 0.0
         status = lane_get(F, F_STATUS)
-        status = where(act & sat & (status == 0.0), 1.0, status)
+        status = where(act & sat & (status == _OK), _SATURATED, status)
         broke = act & lane_not(lane_finite(u))
-        status = where(broke, 2.0, status)
+        status = where(broke, _DIVERGED, status)
         act = act & lane_not(broke)
         au = abs(u)
         pk_u = lane_get(F, F_PKU)
@@ -254,7 +257,7 @@ def _run_block(cp, plant, loop, batch, seed, out, order):  # pragma: no cover - 
         ae = abs(e_pos)
         lane_put(F, F_EPOS, where(act, e_pos, lane_get(F, F_EPOS)))
         broke = act & ((ae > lane_get(F, F_DIVLIM)) | lane_not(lane_finite(ae)))
-        lane_put(F, F_STATUS, where(broke, 2.0, status))
+        lane_put(F, F_STATUS, where(broke, _DIVERGED, status))
         act = act & lane_not(broke)
         _bookkeeping(F, t, ae, act, plant, loop)
         # input delay: u(j) reaches the plant Td = d Tm + tau later
@@ -279,8 +282,8 @@ def _run_block(cp, plant, loop, batch, seed, out, order):  # pragma: no cover - 
 @numba.njit(cache=True, parallel=True, nogil=True)
 def run_lanes_kernel(cp, plant, loop, batch, seed, metrics, order, bounds):  # pragma: no cover - compiled
     """Run lane blocks in parallel: block ``g`` runs the seeks ``order[bounds[g]:bounds[g + 1]]``
-    (:class:`~vsme.simulate.kernel.Plant`, :class:`~vsme.simulate.kernel.Loop`,
-    :class:`~vsme.simulate.kernel.Batch`); metrics into ``metrics`` (B, len(METRICS))."""
+    (:class:`~vsme.simulate.packing.Plant`, :class:`~vsme.simulate.packing.Loop`,
+    :class:`~vsme.simulate.packing.Batch`); metrics into ``metrics`` (B, len(METRICS))."""
     for g in numba.prange(bounds.shape[0] - 1):
         _run_block(cp, plant, loop, batch, seed, metrics, order[bounds[g] : bounds[g + 1]])
 

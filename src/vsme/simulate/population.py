@@ -27,7 +27,7 @@ from numpy.typing import NDArray
 from .._errors import ConfigError, ParameterError
 from ..config.loader import Config
 from .rng import STREAM_PARAMS, seek_key, uniform_np
-from .seeks import SeekSpec
+from .spec import SeekSpec
 
 __all__ = ["Population", "PARAM_COLUMNS", "draw_uniforms"]
 
@@ -198,7 +198,7 @@ class Population:
         }
 
     def spec(self, params: dict[str, Any]) -> SeekSpec:
-        """The engine's :class:`~vsme.simulate.seeks.SeekSpec` of drawn parameters."""
+        """The engine's :class:`~vsme.simulate.spec.SeekSpec` of drawn parameters."""
         return SeekSpec(params["distance_tracks"], params["gain_factor"],
                         params["temperature_scale"] * params["friction_level"], params["disturbance_level"],
                         params["seek_id"])

@@ -133,9 +133,9 @@ def lane_asm_summary(system: Any = None) -> dict[str, Any]:
         lane-by-lane parts: random numbers, refills); ``fma``: fused multiply-adds
         (must be 0: no contraction); ``packed_fraction``.
     """
-    from .kernel import make_batch, pack
     from .lanes import _run_block
-    from .seeks import SeekSpec
+    from .packing import METRICS, make_batch, pack
+    from .spec import SeekSpec
     from .system import SeekSystem
 
     sysm = SeekSystem.from_config() if system is None else system
@@ -145,7 +145,7 @@ def lane_asm_summary(system: Any = None) -> dict[str, Any]:
     n_upd = np.full(2, 3 * sysm.design.model.r, dtype=np.int64)
     batch = make_batch(sysm, spec.distance_tracks * sysm.track_rad, tseek, n_upd, spec)
     fresh = numba.njit(nogil=True)(_run_block.py_func)
-    fresh(cp, plant, loop, batch, np.uint64(0), np.zeros((2, 12)), np.arange(2, dtype=np.int64))
+    fresh(cp, plant, loop, batch, np.uint64(0), np.zeros((2, len(METRICS))), np.arange(2, dtype=np.int64))
     asm = "\n".join(fresh.inspect_asm().values())
     counts = {"packed_zmm": 0, "packed_ymm": 0, "packed_xmm": 0, "scalar": 0}
     for kind, reg in _ARITH.findall(asm):
