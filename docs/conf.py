@@ -64,7 +64,7 @@ _write_api()
 # name ends with it; names outside vsme (numpy, scipy, python-control, ...) are code,
 # not links, since the build has no network for other projects' inventories.
 nitpick_ignore_regex = [
-    (r"py:.*", r"(collections|typing|pathlib|numpy|scipy|control|numba|pyarrow|dask|distributed|matplotlib|tqdm)(\..*)?"),
+    (r"py:.*", r"(collections|enum|typing|pathlib|numpy|scipy|control|numba|pyarrow|dask|distributed|matplotlib|tqdm)(\..*)?"),
 ]
 
 

@@ -14,6 +14,7 @@ Simulation (numba is loaded on the first simulation, not on import)
 -------------------------------------------------------------------
 SeekSystem : design, simulated drive and settings built from one configuration
 simulate_seeks, SeekSpec, SeekResults : the batched seek engine
+SeekStatus : how a simulated seek ended (the ``status`` metric and campaign column)
 DriveModel : the simulated drive (modes, delay, DAC/ADC, noise, pivot friction)
 Controller : the same controller one update at a time
 
@@ -43,7 +44,9 @@ from .discretise.multirate import ContinuousPlant, MultirateModel, multirate_mod
 from .discretise.zoh import zoh, zoh_delayed
 from .plant.drive import DriveModel
 from .runtime.controller import Controller
-from .simulate.seeks import SeekResults, SeekSpec, simulate_seeks
+from .simulate.seeks import SeekResults, simulate_seeks
+from .simulate.spec import SeekSpec
+from .simulate.status import SeekStatus
 from .simulate.system import SeekSystem
 
 __all__ = [
@@ -55,5 +58,5 @@ __all__ = [
     "EstimatorDesign", "design_estimator", "RegulatorDesign", "design_regulator",
     "CombinedLoop", "UltimateBound", "combined_closed_loop", "ultimate_bound", "to_statespace",
     "Design", "design_controller",
-    "SeekSystem", "SeekSpec", "SeekResults", "simulate_seeks", "DriveModel", "Controller",
+    "SeekSystem", "SeekSpec", "SeekResults", "SeekStatus", "simulate_seeks", "DriveModel", "Controller",
 ]

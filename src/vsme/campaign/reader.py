@@ -158,9 +158,11 @@ def iter_batches(c: Campaign, columns: Sequence[str], batch_rows: int = BATCH_RO
 
     Every chunk is verified before any of its rows is used, as ``vsme campaign
     --verify`` does (:func:`~vsme.campaign.store.read_chunk`): read completely, its
-    fingerprint, row count and seek ids, its content against its SHA-256 checksum and
-    that checksum against the one the manifest recorded; a chunk that fails is an
-    error naming it. Memory holds one chunk at a time.
+    fingerprint, row count and seek ids, its content against its SHA-256 checksum,
+    that checksum against the one the manifest recorded, and its ``status`` column
+    (:class:`~vsme.simulate.status.SeekStatus` codes of the meaning its field metadata
+    declares, if any); a chunk that fails is an error naming it. Memory holds one chunk
+    at a time.
 
     Yields
     ------

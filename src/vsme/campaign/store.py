@@ -14,8 +14,9 @@ types and values, independent of the Parquet encoding) in its own metadata, writ
 in the same atomic rename as the chunk, and the manifest records it again once the
 chunk is done. A chunk file is trusted only after :func:`validate_chunk` has read it
 completely: schema, row count, the exact ``seek_id`` range, the campaign
-fingerprint, its content against its checksum, and that checksum against the
-manifest's.
+fingerprint, its content against its checksum, that checksum against the
+manifest's, and its ``status`` column: :class:`~vsme.simulate.status.SeekStatus`
+codes, as the column's field metadata declares (:data:`FIELD_METADATA`).
 """
 
 from __future__ import annotations
@@ -38,12 +39,13 @@ import pyarrow.parquet as pq
 from .._errors import ConfigError
 from .._paths import atomic_write, describe_os_error, show_path
 from .._validate import clip, shorten
+from ..simulate.status import STATUS_FIELD_METADATA, check_status, check_status_metadata
 
 __all__ = [
     "MANIFEST", "CHUNK_DIR", "chunk_ranges", "chunk_path", "arrow_schema", "write_chunk", "validate_chunk",
     "read_chunk", "atomic_write_bytes", "atomic_write_json", "read_manifest", "fingerprint", "campaign_identity",
     "describe_mismatch", "iter_chunk_files", "clean_temporaries", "survey", "Survey", "content_digest", "chunk_digest",
-    "ChunkCheck", "MAX_CHUNK_BYTES",
+    "ChunkCheck", "MAX_CHUNK_BYTES", "FIELD_METADATA",
 ]
 
 MANIFEST = "manifest.json"
@@ -59,6 +61,13 @@ _SUM_KEY = b"vsme.sha256"
 _CHUNK_RE = re.compile(r"^chunk-(\d{12})-(\d{12})\.parquet$")
 #: Sections that do not change what a campaign simulates (excluded from its fingerprint).
 NON_SIM_SECTIONS = ("tune",)
+#: Field metadata of the chunk columns whose values have a declared meaning: ``status``
+#: holds :class:`~vsme.simulate.status.SeekStatus` codes
+#: (:data:`~vsme.simulate.status.STATUS_FIELD_METADATA`: ``vsme.enum`` ``vsme.SeekStatus``,
+#: ``vsme.values`` ``0=ok,1=saturated,2=diverged,3=unsettled``). Chunks written before
+#: the column carried it have none and are read as before; the content checksum
+#: (:func:`content_digest`) does not cover metadata, so it is the same either way.
+FIELD_METADATA: dict[str, dict[bytes, bytes]] = {"status": STATUS_FIELD_METADATA}
 
 
 def chunk_ranges(seeks: int, chunk_size: int) -> list[tuple[int, int]]:
@@ -193,9 +202,11 @@ def clean_temporaries(out: Path) -> list[Path]:
 
 
 def arrow_schema(column_types: dict[str, str], fp: str) -> Any:
-    """The Arrow schema of a chunk, with the campaign fingerprint in its metadata."""
+    """The Arrow schema of a chunk, with the campaign fingerprint in its metadata and the
+    meaning of the columns of :data:`FIELD_METADATA` in their field metadata."""
 
-    fields = [pa.field(name, pa.from_numpy_dtype(np.dtype(dt)), nullable=False) for name, dt in column_types.items()]
+    fields = [pa.field(name, pa.from_numpy_dtype(np.dtype(dt)), nullable=False, metadata=FIELD_METADATA.get(name))
+              for name, dt in column_types.items()]
     return pa.schema(fields, metadata={_META_KEY: fp.encode()})
 
 
@@ -291,11 +302,13 @@ def validate_chunk(path: Path, start: int, stop: int, schema: Any, expected: str
     """Read a chunk file completely and check it belongs to this campaign, unchanged.
 
     Checks: a regular file of at most :data:`MAX_CHUNK_BYTES`, readable Parquet (a
-    truncated or corrupt file fails here), the exact schema and fingerprint,
-    ``stop - start`` rows, ``seek_id == start .. stop - 1``, a SHA-256 checksum in its
-    metadata that equals the :func:`content_digest` of what was read (any changed
-    value fails here) and, if given, the manifest's checksum ``expected`` (a chunk
-    rewritten with a new checksum fails here).
+    truncated or corrupt file fails here), the exact schema (field metadata aside) and
+    fingerprint, ``stop - start`` rows, ``seek_id == start .. stop - 1``, a SHA-256
+    checksum in its metadata that equals the :func:`content_digest` of what was read
+    (any changed value fails here), if given the manifest's checksum ``expected`` (a
+    chunk rewritten with a new checksum fails here) and, last, a ``status`` column of
+    :class:`~vsme.simulate.status.SeekStatus` codes whose field metadata, when it has any,
+    declares that meaning (:data:`FIELD_METADATA`; a chunk written before it had none).
     """
     return read_chunk(path, start, stop, schema.metadata[_META_KEY].decode(), expected, schema)[0]
 
@@ -339,7 +352,24 @@ def read_chunk(path: Path, start: int, stop: int, fp: str, expected: str | None,
         return ChunkCheck(False, "corrupt (its content does not match its SHA-256 checksum)"), None
     if expected is not None and stored != expected:
         return ChunkCheck(False, "changed (its checksum differs from the one the manifest recorded)"), None
+    bad = _status_problem(table)
+    if bad:
+        return ChunkCheck(False, bad), None
     return ChunkCheck(True, sha256=actual), table
+
+
+def _status_problem(table: Any) -> str:
+    """Why a chunk's ``status`` column is not :class:`~vsme.simulate.status.SeekStatus`
+    codes of that declared meaning (empty if it is, or if the chunk has no such column)."""
+    if "status" not in table.column_names:
+        return ""
+    where = "column 'status'"
+    try:
+        check_status_metadata(table.schema.field("status").metadata, where)
+        check_status(table.column("status").to_numpy(), where)
+    except ConfigError as exc:
+        return f"invalid ({exc})"
+    return ""
 
 
 # ---------------------------------------------------------------- identity and manifest

@@ -25,6 +25,7 @@ import numpy as np
 from .._errors import ConfigError
 from ..report import campaign_figures as cf
 from ..simulate.population import Population
+from ..simulate.status import STATUS_NAMES, count_status
 from ..stats import ValueCounter, clopper_pearson
 from . import store
 from .reader import campaign_from_manifest, iter_batches
@@ -231,7 +232,7 @@ def collect(out: Path, manifest: dict[str, Any]) -> Collected:
     c_n, c_k = np.zeros(nc, np.int64), np.zeros(nc, np.int64)
     t_counts: dict[float, list[int]] = {}
     x_counts: dict[tuple[int, float, int], list[int]] = {}  # (gain bin, temperature scale, decade) -> [seeks, fails]
-    status = np.zeros(4, np.int64)
+    status = dict.fromkeys(STATUS_NAMES.values(), 0)
     settle = ValueCounter()
     settle_d = [ValueCounter() for _ in range(nd)]
     h_final, h_peak = _Hist(ERROR_EDGES_TRACKS), _Hist(ERROR_EDGES_TRACKS)
@@ -264,7 +265,9 @@ def collect(out: Path, manifest: dict[str, Any]) -> Collected:
                 e2 = x_counts.setdefault((q // nd, v, q % nd), [0, 0])
                 e2[0] += int(kn[q])
                 e2[1] += int(kk[q])
-        status += np.bincount(np.clip(c["status"].astype(np.int64), 0, 3), minlength=4)
+        # codes checked, never clipped (the reader checked each chunk's column already)
+        for name, count in count_status(c["status"], f"column 'status' of {out}").items():
+            status[name] += count
         st = c["settle_time_s"]
         if np.isnan(st).any():
             raise ConfigError("--out", f"seek {int(c['seek_id'][np.isnan(st)][0])} of {out} has a NaN settle time")
@@ -325,8 +328,7 @@ def collect(out: Path, manifest: dict[str, Any]) -> Collected:
         "settle_time_s": settle_quantiles(settle),
         "failures": {"seeks": k, "final_error_abs_tracks": h_final.as_dict(), "peak_error_tracks": h_peak.as_dict(),
                      "scatter_seeks": n_sample},
-        "status": {"ok": int(status[0]), "saturated": int(status[1]), "diverged": int(status[2]),
-                   "unsettled": int(status[3])},
+        "status": status,
         "throughput": {
             "seeks_per_s": (computed / wall) if wall > 0 else None,
             "seeks_computed": computed,

@@ -21,9 +21,10 @@ import numpy as np
 from .._errors import ParameterError, SimulationError
 from .._version import __version__
 from ..config.loader import Config, parse_config
-from ..simulate.kernel import METRICS
+from ..simulate.packing import METRICS
 from ..simulate.population import PARAM_COLUMNS, Population
 from ..simulate.seeks import simulate_seeks
+from ..simulate.status import STATUS_DTYPE
 from ..simulate.system import SeekSystem
 
 __all__ = ["ChunkTask", "CampaignSystem", "compute_chunk", "config_data", "column_types", "COLUMNS",
@@ -37,11 +38,12 @@ def config_data(cfg: Config) -> dict[str, dict[str, Any]]:
 
 
 def column_types() -> dict[str, str]:
-    """Column name -> NumPy dtype name of a campaign table, in table order."""
+    """Column name -> NumPy dtype name of a campaign table, in table order (``status``:
+    :class:`~vsme.simulate.status.SeekStatus` codes, int8)."""
     types = {"seek_id": "uint64"}
     types.update({c: "float64" for c in PARAM_COLUMNS})
     for m in METRICS:
-        types[m] = {"off_track": "bool", "status": "int8"}.get(m, "float64")
+        types[m] = {"off_track": "bool", "status": STATUS_DTYPE.name}.get(m, "float64")
     return types
 
 

@@ -12,6 +12,7 @@ from .._errors import ParameterError, SimulationError
 from .._paths import atomic_write, output_file
 from .._validate import shorten
 from ..codegen.spec import CONTROLLERS
+from ..simulate.status import SeekStatus
 
 __all__ = ["register", "run", "MAX_SEED", "seek_status", "STATUS_LEGEND"]
 
@@ -133,18 +134,19 @@ STATUS_LEGEND = ("ok: settled and passed the off-track test, the DAC never clipp
 
 
 def seek_status(code: int, off_track: bool) -> str:
-    """The per-seek status word of the engine's status code and the off-track test: a
-    seek that failed the off-track test never reads ``ok`` (:data:`STATUS_LEGEND`).
+    """The per-seek status word of the engine's status code (a
+    :class:`~vsme.simulate.status.SeekStatus`) and the off-track test: a seek that failed
+    the off-track test never reads ``ok`` (:data:`STATUS_LEGEND`).
 
     >>> seek_status(0, False), seek_status(0, True), seek_status(1, True), seek_status(3, True)
     ('ok', 'off-track', 'saturated, off-track', 'unsettled')
     """
-    word = {0: "ok", 1: "saturated", 2: "diverged", 3: "unsettled"}[code]
-    if off_track and code == 0:
+    status = SeekStatus(code)
+    if off_track and status is SeekStatus.OK:
         return "off-track"
-    if off_track and code == 1:
+    if off_track and status is SeekStatus.SATURATED:
         return "saturated, off-track"
-    return word
+    return status.label
 
 
 def _finite(x: float) -> float | None:

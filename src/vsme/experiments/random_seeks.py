@@ -29,6 +29,7 @@ from numpy.typing import NDArray
 
 from ..simulate.population import Population
 from ..simulate.seeks import SeekSpec, simulate_seeks
+from ..simulate.status import STATUS_DIVERGED, count_status
 from ..simulate.system import SeekSystem
 from ..stats import Proportion, finite_median, finite_percentile, intervals_separated, json_float, proportion
 from .context import Context, failure_criterion
@@ -115,12 +116,13 @@ def n_chunks(n: int) -> int:
 def window_curve(metrics: dict[str, Array], windows: tuple[float, ...] = WINDOWS_TRACKS) -> list[float]:
     """Failure probability for other off-track half-widths (tracks), from the peak error
     in the off-track test interval (diverged seeks fail at every width)."""
-    pk = np.where(metrics["status"] == 2, np.inf, metrics["off_track_peak_tracks"])
+    pk = np.where(metrics["status"] == STATUS_DIVERGED, np.inf, metrics["off_track_peak_tracks"])
     return [float(np.mean(pk > w)) for w in windows]
 
 
 def summarize(metrics: dict[str, Array]) -> dict[str, Any]:
-    """Off-track probability with its 95 % interval, settle-time statistics and status counts.
+    """Off-track probability with its 95 % interval, settle-time statistics and status counts
+    (``status_counts``: seeks of each :class:`~vsme.simulate.status.SeekStatus`, by name).
 
     Settle times: ``settle_s`` from the start of the seek (the engine's
     ``settle_time_s``), ``settle_after_reference_s`` from the end of the reference;
@@ -148,12 +150,7 @@ def summarize(metrics: dict[str, Array]) -> dict[str, Any]:
         ),
         "off_track_peak_tracks_median": float(np.median(pk)),
         "off_track_peak_tracks_mean": float(np.mean(pk[np.isfinite(pk)])) if np.any(np.isfinite(pk)) else None,
-        "status_counts": {
-            "ok": int(np.sum(metrics["status"] == 0)),
-            "saturated": int(np.sum(metrics["status"] == 1)),
-            "diverged": int(np.sum(metrics["status"] == 2)),
-            "unsettled": int(np.sum(metrics["status"] == 3)),
-        },
+        "status_counts": count_status(metrics["status"], "status"),
         "window_curve": window_curve(metrics),
     }
 
