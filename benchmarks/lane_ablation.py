@@ -1,0 +1,84 @@
+"""Where the lane engine's time goes: the block kernel with one part removed at a time.
+
+Each variant is the source of :func:`vsme.simulate.lanes._run_block` with one call left
+out (the settle bookkeeping, the noise draw, the plant period, the controller step, the
+reference) or the modelled delay's reference currents switched off, compiled afresh; all
+run the same batch of the benchmark's seek (8 tracks, 10 ms) on one thread, the variants
+alternating, best of ``--rounds``. The difference to the full kernel is that part's cost
+in CPU ns per step (the variants' results are not meaningful: they only time)::
+
+    python benchmarks/lane_ablation.py [--rounds 10] [--seeks 1024]
+"""
+
+from __future__ import annotations
+
+import argparse
+import inspect
+import textwrap
+import time
+
+import numba
+import numpy as np
+
+from vsme.simulate import lanes
+from vsme.simulate.packing import make_batch, pack
+from vsme.simulate.spec import SeekSpec
+from vsme.simulate.system import SeekSystem
+
+#: (what is removed, [(source line, replacement)])
+VARIANTS: dict[str, list[tuple[str, str]]] = {
+    "full": [],
+    "bookkeeping": [("        _bookkeeping(F, t, ae, act, plant, loop)\n", "")],
+    "delay reference currents": [("    lag = cp[P_LAG] > 0.0 and n_c > 2", "    lag = False")],
+    "noise": [("            normal_pairs_lanes(key_noise, frame, W, F, F_ZP, F_ZT)\n", "")],
+    "plant": [("        advance_period_modal(X, SL, u_early, u_late, lane_get(F, F_GAIN), dist_a, coef, nsteps, slip_k,"
+               " slip_cap,\n                             lane_get(F, F_FSCALE), viscous)\n", "")],
+    "controller step": [("        u, sat = step(cp, CS, i, lane_get(F, F_YMEAS), rp, rv, rpn, rvn)\n",
+                         "        u = rp * 0.0\n        sat = u != u\n")],
+    "reference": [("        rpn, rvn = reference_state(t + Tm, dist, tseek)\n", "        rpn, rvn = rp, rv\n")],
+}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--rounds", type=int, default=10)
+    ap.add_argument("--seeks", type=int, default=1024)
+    a = ap.parse_args()
+    numba.set_num_threads(1)
+    src = textwrap.dedent(inspect.getsource(lanes._run_block.py_func)).split("\n", 1)[1]  # without the decorator
+    sysm = SeekSystem.from_config()
+    spec = SeekSpec.uniform(8.0, a.seeks, duration_s=0.01)
+    cp, plant, loop = pack(sysm)
+    tseek = np.asarray(sysm.seek_duration(spec.distance_tracks), dtype=float)
+    steps = int(np.ceil(0.01 / sysm.design.model.Ts - 1e-9)) * sysm.design.model.r
+    batch = make_batch(sysm, spec.distance_tracks * sysm.track_rad, tseek, np.full(a.seeks, steps, dtype=np.int64),
+                       spec)
+    order = np.arange(a.seeks, dtype=np.int64)
+    out = np.zeros((a.seeks, 12))
+    kernels = {}
+    for name, edits in VARIANTS.items():
+        s = src
+        for old, new in edits:
+            if old not in s:
+                raise SystemExit(f"lane_ablation: the kernel no longer has the line of {name!r}: {old.strip()}")
+            s = s.replace(old, new)
+        ns = dict(vars(lanes))
+        exec(s, ns)  # noqa: S102 - the engine's own source, edited above
+        kernels[name] = numba.njit(nogil=True)(ns["_run_block"])
+        kernels[name](cp, plant, loop, batch, np.uint64(0), out, order[: lanes.LANES])
+    best = dict.fromkeys(kernels, np.inf)
+    for _ in range(a.rounds):
+        for name, k in kernels.items():
+            c0 = time.process_time()
+            k(cp, plant, loop, batch, np.uint64(0), out, order)
+            best[name] = min(best[name], (time.process_time() - c0) / (a.seeks * steps) * 1e9)
+    print(f"lane engine, one thread, {a.seeks} seeks x {steps} steps, best of {a.rounds}: "
+          f"{best['full']:.2f} CPU ns per step")
+    print(f"{'without':<26} {'ns/step':>8} {'its cost':>9}")
+    for name, v in best.items():
+        if name != "full":
+            print(f"{name:<26} {v:>8.2f} {best['full'] - v:>9.2f}")
+
+
+if __name__ == "__main__":
+    main()
