@@ -14,9 +14,18 @@ import importlib.util
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
+
+#: Rows that the README holds as the newest releases print them, and that the lowest
+#: releases (.ci/lowest.txt: NumPy 1.26, SciPy 1.15) print otherwise on some CPUs: the
+#: Franklin-Powell-Workman drive is a transfer function of degree 10, whose margins at a
+#: trial bandwidth differ by up to 0.007 between the two (its automatic bandwidth 909 Hz
+#: against 927 Hz, measured on an AMD EPYC core; an older machine gave 909 with both).
+#: Under NumPy < 2 every other row of the block is still compared character for character.
+ENV_SENSITIVE_ROWS = {"drives": ("(`fpw.toml`)",)}
 
 
 def _generator():
@@ -37,8 +46,23 @@ def test_every_block_is_in_the_readme_once_and_every_marker_has_a_block():
     assert len(FAST) >= 6
 
 
+def _lowest_releases() -> bool:
+    return bool(np.lib.NumpyVersion(np.__version__) < "2.0.0")
+
+
 @pytest.mark.parametrize("name", FAST)
 def test_the_readme_block_is_what_the_command_prints(name):
+    if name in ENV_SENSITIVE_ROWS and _lowest_releases():
+        keys = ENV_SENSITIVE_ROWS[name]
+
+        def rows(text: str) -> list[str]:
+            return [ln for ln in text.splitlines() if not any(k in ln for k in keys)]
+
+        have = gen.blocks_in(gen.README.read_text(encoding="utf-8"))[name]
+        now = gen.BLOCKS[name].make()
+        assert sum(any(k in ln for k in keys) for ln in have.splitlines()) == len(keys)
+        assert rows(have) == rows(now), f"README block {name!r} is stale; run: python docs/generate_tables.py {name}"
+        return
     stale = gen.check([name])
     assert not stale, f"README block {name!r} is stale; run: python docs/generate_tables.py {name}\n{stale[name]}"
 
