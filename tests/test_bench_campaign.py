@@ -81,6 +81,16 @@ def test_stage_figures_are_made_of_their_parts(staged):
     peaks = [max(r["peak_rss_parent_mb"], r["peak_rss_worker_mb"] or 0.0) for r in (full, quarter)]
     assert out["campaign_peak_rss_mb"] == peaks[0] and out["campaign_rss_growth_mb"] == peaks[0] - peaks[1]
     assert len(out["engine_timings_s"]) == 2 and all(w > 0 and c > 0 for w, c in out["engine_timings_s"])
+    # the efficiency is the machine's scaling times the path's (two engines side by side in between)
+    side = out["engines_side_by_side_seeks_per_s"]
+    if side is None:  # numba's threading layer runs one kernel at a time: nothing side by side
+        assert out["engines_scaling"] is None and out["campaign_path_efficiency"] is None
+    else:
+        assert len(out["engines_side_by_side_timings_s"]) == 2
+        assert side == pytest.approx(2 * 2000 / min(out["engines_side_by_side_timings_s"]))
+        assert out["engines_scaling"] == pytest.approx(side / (2 * out["engine_seeks_per_s"]))
+        assert out["campaign_path_efficiency"] == pytest.approx(out["campaign_seeks_per_s"] / side)
+        assert out["engines_scaling"] * out["campaign_path_efficiency"] == pytest.approx(out["campaign_efficiency"])
 
 
 def test_human_lines_judge_the_target(staged):
@@ -92,6 +102,10 @@ def test_human_lines_judge_the_target(staged):
         text = "\n".join(_campaign_lines(o))
         assert f"efficiency {eff:.3f} (target >= 0.85: {verdict}" in text
         assert "verified: yes" in text and "removed: yes" in text
+        if out["engines_side_by_side_seeks_per_s"] is not None:
+            assert f"the campaign path's {out['campaign_path_efficiency']:.3f}" in text
+    no_side = dict(out, engines_side_by_side_seeks_per_s=None)
+    assert "engines side by side: not measured" in "\n".join(_campaign_lines(no_side))
     assert _campaign_lines({}) == ["  campaign           not run (--campaign-seeks 0)"]
 
 

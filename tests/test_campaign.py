@@ -308,6 +308,26 @@ def test_chunk_with_wrong_rows_is_rejected(reference, tmp_path):
     assert "seek ids" in store.validate_chunk(bad, 0, 100, schema).reason
 
 
+def test_chunks_use_the_codec_and_a_zstd_chunk_of_before_still_verifies(cfg, reference, tmp_path):
+    src, _, table = reference
+    names = [p.name for _, _, p in store.iter_chunk_files(src)]
+    meta = pq.ParquetFile(src / store.CHUNK_DIR / names[0]).metadata
+    codecs = {meta.row_group(g).column(c).compression for g in range(meta.num_row_groups)
+              for c in range(meta.num_columns)}
+    assert codecs <= {"LZ4", "LZ4_RAW"}, codecs  # store.CHUNK_COMPRESSION = "lz4"
+    # a chunk written by the earlier codec (zstd): same content, so the same checksum
+    out = tmp_path / "c"
+    _copy_campaign(src, out)
+    p = out / store.CHUNK_DIR / names[0]
+    t = pq.read_table(p)
+    pq.write_table(t, p, compression="zstd", use_dictionary=False)
+    m = pq.ParquetFile(p).metadata
+    assert m.row_group(0).column(1).compression == "ZSTD"
+    res = run_campaign(cfg, seeks=SEEKS, seed=SEED, out=out, workers=1, chunk_size=100, resume=True)
+    assert res.chunks_reused == len(names) and res.chunks_computed == 0 and not res.rejected
+    assert read_table(out).equals(table)
+
+
 def test_atomic_write_leaves_no_partial_file_on_error(tmp_path):
     target = tmp_path / "f.json"
     with pytest.raises(ValueError):

@@ -20,6 +20,14 @@ reference and ``[seek] post_seek_s`` as every campaign's seeks are. What is meas
   and the same ratio in CPU time (``campaign_cpu_efficiency``: the engine's CPU seconds
   for the campaign's seeks over the CPU seconds of the campaign's process tree until its
   last chunk, which time lost to other work on a shared machine does not change);
+* the efficiency's two factors: ``engines_side_by_side_seeks_per_s``, ``workers`` lane
+  engines run at once on as many threads of this process (each its own seeks of the
+  campaign, one numba thread each), without the campaign path, best of the repeats;
+  ``engines_scaling`` = that over ``workers`` times one engine (what the machine gives
+  ``workers`` busy cores: shared caches, clocks, a virtual machine's neighbours) and
+  ``campaign_path_efficiency`` = the campaign over the engines side by side (what the
+  chunks, Parquet, checksums and progress leave), whose product is
+  ``campaign_efficiency``;
 * memory: the same campaign at a quarter of the seeks first, each in its own process,
   so each peak is its own: the peak resident set of the campaign's process (its local
   workers are its threads; ``VmHWM`` where ``/proc`` has it) and of the largest process
@@ -201,6 +209,43 @@ def _engine_rate(ctx: Any, seeks: int) -> tuple[float, float]:
         numba.set_num_threads(old)
 
 
+def _engines_side_by_side(ctx: Any, seeks: int, workers: int) -> float | None:
+    """Wall s of ``workers`` lane engines run at once on as many threads of this process,
+    each on one numba thread, each its own ``seeks`` of the campaign's first seeks: the
+    campaign's ceiling on this machine, without its path. ``None`` when numba's threading
+    layer does not run kernels of several threads at once (the campaign's threads then
+    take turns, :func:`~vsme.campaign.worker.kernels_concurrent`)."""
+    import threading
+
+    import numba
+
+    from ..simulate.seeks import simulate_seeks
+    from .worker import kernels_concurrent
+
+    if not kernels_concurrent():
+        return None
+    specs = [ctx.population.spec(ctx.population.draw(_SEED, k * seeks, (k + 1) * seeks)) for k in range(workers)]
+    failed: list[BaseException] = []
+
+    def run(spec: Any) -> None:
+        try:
+            numba.set_num_threads(1)  # this thread's own setting
+            simulate_seeks(spec, ctx.system, seed=_SEED, engine="lanes")
+        except BaseException as exc:  # noqa: BLE001 - re-raised in the caller's thread
+            failed.append(exc)
+
+    threads = [threading.Thread(target=run, args=(sp,)) for sp in specs]
+    t0 = time.perf_counter()
+    for th in threads:
+        th.start()
+    for th in threads:
+        th.join()
+    wall = time.perf_counter() - t0
+    if failed:
+        raise failed[0]
+    return wall
+
+
 def _silent(stage: str) -> None:
     """The default progress callback: says nothing."""
 
@@ -241,6 +286,8 @@ def campaign_bench(seeks: int = DEFAULT_CAMPAIGN_SEEKS, workers: int = CAMPAIGN_
     progress(f"campaign stage: one engine on one thread, {n_eng} of the campaign's seeks")
     _engine_rate(ctx, min(64, n_eng))  # compile or load the kernels
     timings = [_engine_rate(ctx, n_eng) for _ in range(repeats)]
+    progress(f"campaign stage: {workers} engines side by side on {workers} threads, {n_eng} seeks each")
+    pairs = [_engines_side_by_side(ctx, n_eng, workers) for _ in range(repeats)]
     tmp = Path(tempfile.mkdtemp(prefix="vsme-bench-campaign-", dir=None if root is None else str(root)))
     runs: dict[str, dict[str, Any]] = {}
     left: list[str] = []
@@ -262,6 +309,7 @@ def campaign_bench(seeks: int = DEFAULT_CAMPAIGN_SEEKS, workers: int = CAMPAIGN_
             left.append(".")
     progress("campaign stage: the engine again")
     timings += [_engine_rate(ctx, n_eng) for _ in range(repeats)]
+    pairs += [_engines_side_by_side(ctx, n_eng, workers) for _ in range(repeats)]
     eng_wall = min(t[0] for t in timings) / n_eng
     eng_cpu = min(t[1] for t in timings) / n_eng
     full, quarter = runs["full"], runs["quarter"]
@@ -271,6 +319,7 @@ def campaign_bench(seeks: int = DEFAULT_CAMPAIGN_SEEKS, workers: int = CAMPAIGN_
 
     rate = full["seeks_per_s"]
     eff = rate / (workers * (1.0 / eng_wall))
+    side = None if any(w is None for w in pairs) else workers * n_eng / min(w for w in pairs if w is not None)
     return {
         "campaign_workload": {
             "population": dict(BENCH_POPULATION), "seed": _SEED, "seeks": seeks, "workers": workers,
@@ -283,6 +332,12 @@ def campaign_bench(seeks: int = DEFAULT_CAMPAIGN_SEEKS, workers: int = CAMPAIGN_
         "engine_timed_seeks": n_eng,
         "campaign_seeks_per_s": rate,
         "campaign_efficiency": eff,
+        # the efficiency's two factors: the machine's (engines side by side against one alone)
+        # and the campaign path's (the campaign against the engines side by side)
+        "engines_side_by_side_seeks_per_s": side,
+        "engines_side_by_side_timings_s": pairs,
+        "engines_scaling": None if side is None else side / (workers / eng_wall),
+        "campaign_path_efficiency": None if side is None else rate / side,
         "campaign_cpu_efficiency": eng_cpu * seeks / full["cpu_s"],
         "campaign_peak_rss_mb": peak(full),
         "campaign_rss_growth_mb": peak(full) - peak(quarter),

@@ -45,7 +45,7 @@ __all__ = [
     "MANIFEST", "CHUNK_DIR", "chunk_ranges", "chunk_path", "arrow_schema", "write_chunk", "validate_chunk",
     "read_chunk", "atomic_write_bytes", "atomic_write_json", "read_manifest", "fingerprint", "campaign_identity",
     "describe_mismatch", "iter_chunk_files", "clean_temporaries", "survey", "Survey", "content_digest", "chunk_digest",
-    "ChunkCheck", "MAX_CHUNK_BYTES", "FIELD_METADATA",
+    "ChunkCheck", "MAX_CHUNK_BYTES", "FIELD_METADATA", "CHUNK_COMPRESSION",
 ]
 
 MANIFEST = "manifest.json"
@@ -56,6 +56,12 @@ FORMAT = 2
 MAX_CHUNK_BYTES = 1 << 28
 #: Largest manifest read (bytes).
 MAX_MANIFEST_BYTES = 1 << 26
+#: Parquet codec of the chunks written. LZ4 writes a chunk of 10,000 seeks in about half the
+#: CPU time of zstd (1.3 against 2.4 ms, best of 20, ``benchmarks/chunk_codecs.py``) for files
+#: about a quarter larger (0.053 against 0.042 MB per 1000 seeks): the campaign's own
+#: thread shares the cores with its workers, so its time is the engines' time. Readers take
+#: any codec (chunks written with zstd before are read as they are).
+CHUNK_COMPRESSION = "lz4"
 _META_KEY = b"vsme.campaign"
 _SUM_KEY = b"vsme.sha256"
 _CHUNK_RE = re.compile(r"^chunk-(\d{12})-(\d{12})\.parquet$")
@@ -282,9 +288,10 @@ def write_chunk(out: Path, start: int, stop: int, columns: dict[str, np.ndarray]
     table = table.replace_schema_metadata({**schema.metadata, _SUM_KEY: digest.encode()})
     path = chunk_path(out, start, stop)
     # no dictionary pages: the columns are floats that rarely repeat, and without them the
-    # writer takes half the time and zstd makes smaller files (the content, and so its
-    # checksum, does not depend on the encoding)
-    atomic_write(path, lambda fh: pq.write_table(table, fh, compression="zstd", use_dictionary=False), "--out")
+    # writer takes half the time and makes smaller files (the content, and so its checksum,
+    # does not depend on the encoding or the codec: :data:`CHUNK_COMPRESSION`)
+    atomic_write(path, lambda fh: pq.write_table(table, fh, compression=CHUNK_COMPRESSION, use_dictionary=False),
+                 "--out")
     return path, digest
 
 

@@ -163,6 +163,11 @@ def _campaign_lines(out: dict[str, Any]) -> list[str]:
         f"                     one engine on one thread {out['engine_seeks_per_s']:.0f} seeks/s  ->  efficiency "
         f"{out['campaign_efficiency']:.3f} (target >= {out['campaign_target']['efficiency_min']:g}: "
         f"{'met' if out['campaign_meets_target'] else 'NOT met'}); in CPU time {out['campaign_cpu_efficiency']:.3f}",
+        ("                     engines side by side: not measured (numba's threading layer runs one kernel at a time)"
+         if out.get("engines_side_by_side_seeks_per_s") is None else
+         f"                     {w['workers']} engines side by side {out['engines_side_by_side_seeks_per_s']:.0f} "
+         f"seeks/s: the machine's scaling {out['engines_scaling']:.3f} x the campaign path's "
+         f"{out['campaign_path_efficiency']:.3f}"),
         f"                     peak RSS {peak(full):.0f} MB at {full['seeks']} seeks, {peak(quarter):.0f} MB at "
         f"{quarter['seeks']} ({out['campaign_rss_growth_mb']:+.1f} MB); verified: "
         f"{'yes' if out['campaign_verified'] else 'NO'}; removed: "
