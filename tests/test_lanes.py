@@ -215,6 +215,11 @@ def test_bench_reports_both_engines_and_the_roofline():
     assert out["op_floor_ns_per_step"] == pytest.approx(
         (t["flops"] - t["divisions"] + t["other"]) / out["peak_mul_add_gflops_per_core"]
         + out["division_floor_ns_per_step"])
+    # the step target scales with the multiply-plus-add peak (the arithmetic the engine may use)
+    from vsme.simulate.bench import step_target_ns
+
+    assert out["targets"]["ns_per_step_max"] == pytest.approx(step_target_ns(out["peak_mul_add_gflops_per_core"]))
+    assert out["targets"]["reference_peak_gflops_per_core"] == 56.0  # the measured peak of this machine
 
 
 def test_the_noise_is_counted_from_the_generator_source():

@@ -246,3 +246,26 @@ def test_cli_refuses_status_7_with_exit_2_and_one_line(campaign, seven, tmp_path
     assert "column 'status': 7 at row 5 is not a vsme.SeekStatus" in err[0] and not (tmp_path / "cmp").exists()
     rc, err, _ = _cli(["campaign", "--verify", str(b)], capsys)
     assert rc == 2 and len(err) == 1 and path.name in err[0] and "column 'status'" in err[0], err
+
+
+def test_simulate_seeks_refuses_a_status_the_engine_should_never_write(monkeypatch) -> None:
+    """The engine's float row of codes is checked, not cast: a code that is no member
+    (an engine bug) is a SimulationError naming the engine, never a silent int8."""
+    from vsme.simulate import lanes
+    from vsme.simulate.packing import M_STATUS, METRICS
+    from vsme.simulate.seeks import simulate_seeks
+    from vsme.simulate.system import SeekSystem
+
+    real = lanes.run_lanes
+
+    def broken(*args):
+        real(*args)
+        metrics = next(a for a in args if isinstance(a, np.ndarray) and a.ndim == 2 and a.shape[1] == len(METRICS))
+        metrics[:, M_STATUS] = 7.0
+
+    monkeypatch.setattr(lanes, "run_lanes", broken)
+    spec = vsme.SeekSpec.uniform(8.0, 64, duration_s=0.01)
+    with pytest.raises(vsme.SimulationError, match="lanes engine wrote a status"):
+        simulate_seeks(spec, SeekSystem.from_config(), engine="lanes")
+    monkeypatch.setattr(lanes, "run_lanes", real)
+    assert simulate_seeks(spec, SeekSystem.from_config(), engine="lanes").metrics["status"].dtype == np.int8

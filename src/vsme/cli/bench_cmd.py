@@ -138,7 +138,8 @@ def _lines(out: dict[str, Any]) -> list[str]:
         f"  targets            {'met' if out['meets_targets'] else 'NOT met'}: lane engine "
         f"{out['cpu_ns_per_step']:.1f} CPU ns/step against <= {tg['ns_per_step_max']:.1f} "
         f"({tg['ns_per_step_max_at_reference_peak']:g} on a core of {tg['reference_peak_gflops_per_core']:g} GFLOP/s, "
-        f"scaled to this core's measured {peak:.1f}); python-control ratio {out['python_control_ratio']:.0f} against "
+        f"multiply + add, scaled to this core's measured {out['peak_mul_add_gflops_per_core']:.1f}); "
+        f"python-control ratio {out['python_control_ratio']:.0f} against "
         f">= {tg['python_control_ratio_min']:g}"
         + (f"; campaign efficiency {out['campaign_efficiency']:.2f} against >= {tg['campaign_efficiency_min']:g}"
            if "campaign_efficiency" in out else ""),

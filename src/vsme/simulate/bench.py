@@ -52,10 +52,13 @@ __all__ = ["run_bench", "python_control_loop", "NS_PER_STEP_TARGET", "TARGET_PEA
 #: that a wait for a core on a shared machine does not count) of the engine campaigns use, on
 #: a core whose measured peak is :data:`TARGET_PEAK_GFLOPS`.
 NS_PER_STEP_TARGET = 12.0
-#: The peak (GFLOP/s per core with FMA, :func:`vsme.simulate.roofline.peak_gflops`) of the
-#: machine :data:`NS_PER_STEP_TARGET` was set on; on another machine the target scales with
-#: the peak measured there (:func:`step_target_ns`).
-TARGET_PEAK_GFLOPS = 107.0
+#: The peak of the machine :data:`NS_PER_STEP_TARGET` was set on, as the issue that set it
+#: measured it: 56 GFLOP/s per core for the engine's own arithmetic, a multiply and an add
+#: per lane (the flop floor of 255.5 flops per step at 56 GFLOP/s was 4.6 ns), which
+#: :func:`vsme.simulate.roofline.peak_gflops` measures with ``fused=False``. On another
+#: machine, or on this one on another day, the target scales with the peak measured there
+#: (:func:`step_target_ns`).
+TARGET_PEAK_GFLOPS = 56.0
 #: The least ratio of python-control's time per seek to the engine's (a ratio of two
 #: timings on the same machine: not scaled).
 PYTHON_CONTROL_RATIO_TARGET = 500.0
@@ -280,7 +283,7 @@ def run_bench(n_seeks: int = 10_000, duration_s: float = 0.01, distance_tracks: 
     if asm:
         progress("counting the lane kernel's packed instructions (a fresh compile)")
         asm_summary = lane_asm_summary(sysm)
-    target_ns = step_target_ns(peak)
+    target_ns = step_target_ns(peak_mul_add)
     return {
         "workload": {
             "seeks": n_seeks,

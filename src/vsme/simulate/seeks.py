@@ -21,10 +21,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .._errors import ParameterError
+from .._errors import ConfigError, ParameterError, SimulationError
 from .._validate import as_int
 from .spec import SeekSpec
-from .status import STATUS_DTYPE
+from .status import check_status
 from .system import MAX_RECORDED_UPDATES, MAX_UPDATES_PER_SEEK, SeekSystem
 
 # SeekSpec is defined in .spec (below both engines) and importable from here as before;
@@ -233,8 +233,11 @@ def simulate_seeks(
     else:
         run_batch(sysm, spec.distance_tracks * sysm.track_rad, tseek, n_upd, spec, seed, ref_tab, exc_u, exc_y,
                   out, rec, rec_index, controller=loaded)
-    metrics = {name: out[:, j].copy() for j, name in enumerate(METRICS)}
-    metrics["status"] = metrics["status"].astype(STATUS_DTYPE)
+    metrics: dict[str, NDArray[Any]] = {name: out[:, j].copy() for j, name in enumerate(METRICS)}
+    try:  # the float row of codes the engine wrote, checked rather than cast
+        metrics["status"] = check_status(metrics["status"], "status")
+    except ConfigError as exc:
+        raise SimulationError(f"the {used} engine wrote a status that is not a SeekStatus code ({exc})") from None
     metrics["off_track"] = metrics["off_track"].astype(bool)
     trajectories = {}
     for row, i in enumerate(rec_list):
