@@ -1,13 +1,16 @@
-"""Where the lane engine's time goes: the block kernel with one part removed at a time.
+"""Where the lane engine's time goes: the seek loop with one part removed at a time.
 
-Each variant is the source of :func:`vsme.simulate.lanes._run_block` with one call left
+Each variant is the source of :func:`vsme.simulate.loop.seek_loop` with one call left
 out (the settle bookkeeping, the noise draw, the plant period, the controller step, the
-reference) or the modelled delay's reference currents switched off, compiled afresh; all
-run the same batch of the benchmark's seek (8 tracks, 10 ms) on one thread, the variants
-alternating, best of ``--rounds``. The difference to the full kernel is that part's cost
-in CPU ns per step (the variants' results are not meaningful: they only time)::
+reference) or the modelled delay's reference currents switched off, compiled afresh
+into the lane engine's block (:func:`vsme.simulate.lanes._run_block`, 2-D state) and, with
+``--one-lane``, into the scalar engine's (:func:`vsme.simulate.kernel._one_lane`, 1-D
+state); all run the same batch of the benchmark's seek (8 tracks, 10 ms) on one thread,
+the variants alternating, best of ``--rounds``. The difference to the full loop is that
+part's cost in CPU ns per step (the variants' results are not meaningful: they only
+time)::
 
-    python benchmarks/lane_ablation.py [--rounds 10] [--seeks 1024]
+    python benchmarks/lane_ablation.py [--rounds 10] [--seeks 1024] [--one-lane]
 """
 
 from __future__ import annotations
@@ -16,26 +19,31 @@ import argparse
 import inspect
 import textwrap
 import time
+import types
 
 import numba
 import numpy as np
 
-from vsme.simulate import lanes
-from vsme.simulate.packing import make_batch, pack
+from vsme.simulate import kernel, lanes
+from vsme.simulate import loop as seek_loop_module
+from vsme.simulate.packing import CHANNELS, Inputs, Outputs, make_batch, pack
 from vsme.simulate.spec import SeekSpec
 from vsme.simulate.system import SeekSystem
 
 #: (what is removed, [(source line, replacement)])
 VARIANTS: dict[str, list[tuple[str, str]]] = {
     "full": [],
-    "bookkeeping": [("        _bookkeeping(F, t, ae, act, plant, loop)\n", "")],
+    "bookkeeping": [("        _bookkeeping(F, t, ae, act, loop, track_rad)\n", "")],
     "delay reference currents": [("    lag = cp[P_LAG] > 0.0 and n_c > 2", "    lag = False")],
-    "noise": [("            normal_pairs_lanes(key_noise, frame, W, F, F_ZP, F_ZT)\n", "")],
-    "plant": [("        advance_period_modal(X, SL, u_early, u_late, lane_get(F, F_GAIN), dist_a, coef, nsteps, slip_k,"
-               " slip_cap,\n                             lane_get(F, F_FSCALE), viscous)\n", "")],
-    "controller step": [("        u, sat = step(cp, CS, i, lane_get(F, F_YMEAS), rp, rv, rpn, rvn)\n",
+    "noise": [("            _frame_noise(keys, frame, W, F)\n", "")],
+    "plant": [("            fr = _modal_period(X, SL, u_early, u_late, lane_get(F, F_GAIN), dist_a, coef, nsteps,"
+               " slip_k, slip_cap,\n                               lane_get(F, F_FSCALE), viscous)\n",
+               "            fr = u_late\n")],
+    "controller step": [("        u, sat = _controller_update(cp, CS, i, y_meas, rp, rv, rpn, rvn, _update_index(jj),"
+                         " dist,\n                                    lane_get(F, F_GAIN), ref_tab)\n",
                          "        u = rp * 0.0\n        sat = u != u\n")],
-    "reference": [("        rpn, rvn = reference_state(t + Tm, dist, tseek)\n", "        rpn, rvn = rp, rv\n")],
+    "reference": [("            rpn, rvn = reference_state(t + Tm, dist, tseek)\n",
+                   "            rpn, rvn = rp, rv\n")],
 }
 
 
@@ -43,9 +51,11 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--rounds", type=int, default=10)
     ap.add_argument("--seeks", type=int, default=1024)
+    ap.add_argument("--one-lane", action="store_true", help="the scalar engine's block (one lane) instead")
     a = ap.parse_args()
     numba.set_num_threads(1)
-    src = textwrap.dedent(inspect.getsource(lanes._run_block.py_func)).split("\n", 1)[1]  # without the decorator
+    src = textwrap.dedent(inspect.getsource(seek_loop_module.seek_loop.py_func)).split("\n", 1)[1]  # no decorator
+    block = kernel._one_lane if a.one_lane else lanes._run_block
     sysm = SeekSystem.from_config()
     spec = SeekSpec.uniform(8.0, a.seeks, duration_s=0.01)
     cp, plant, loop = pack(sysm)
@@ -53,27 +63,30 @@ def main() -> None:
     steps = int(np.ceil(0.01 / sysm.design.model.Ts - 1e-9)) * sysm.design.model.r
     batch = make_batch(sysm, spec.distance_tracks * sysm.track_rad, tseek, np.full(a.seeks, steps, dtype=np.int64),
                        spec)
+    inputs = Inputs(np.zeros((0, 2)), np.zeros(0), np.zeros(0))
     order = np.arange(a.seeks, dtype=np.int64)
-    out = np.zeros((a.seeks, 12))
+    out = Outputs(np.zeros((a.seeks, 12)), np.zeros((0, 1, len(CHANNELS))), np.full(a.seeks, -1, dtype=np.int64))
     kernels = {}
     for name, edits in VARIANTS.items():
         s = src
         for old, new in edits:
             if old not in s:
-                raise SystemExit(f"lane_ablation: the kernel no longer has the line of {name!r}: {old.strip()}")
+                raise SystemExit(f"lane_ablation: the loop no longer has the line of {name!r}: {old.strip()}")
             s = s.replace(old, new)
-        ns = dict(vars(lanes))
+        ns = dict(vars(seek_loop_module))
         exec(s, ns)  # noqa: S102 - the engine's own source, edited above
-        kernels[name] = numba.njit(nogil=True)(ns["_run_block"])
-        kernels[name](cp, plant, loop, batch, np.uint64(0), out, order[: lanes.LANES])
+        g = dict(block.py_func.__globals__)
+        g["seek_loop"] = numba.njit(nogil=True)(ns["seek_loop"])
+        kernels[name] = numba.njit(nogil=True)(types.FunctionType(block.py_func.__code__, g, block.__name__))
+        kernels[name](cp, plant, loop, batch, inputs, np.uint64(0), out, order[: lanes.LANES])
     best = dict.fromkeys(kernels, np.inf)
     for _ in range(a.rounds):
         for name, k in kernels.items():
             c0 = time.process_time()
-            k(cp, plant, loop, batch, np.uint64(0), out, order)
+            k(cp, plant, loop, batch, inputs, np.uint64(0), out, order)
             best[name] = min(best[name], (time.process_time() - c0) / (a.seeks * steps) * 1e9)
-    print(f"lane engine, one thread, {a.seeks} seeks x {steps} steps, best of {a.rounds}: "
-          f"{best['full']:.2f} CPU ns per step")
+    print(f"{'scalar engine (one lane)' if a.one_lane else 'lane engine'}, one thread, {a.seeks} seeks x {steps} "
+          f"steps, best of {a.rounds}: {best['full']:.2f} CPU ns per step")
     print(f"{'without':<26} {'ns/step':>8} {'its cost':>9}")
     for name, v in best.items():
         if name != "full":

@@ -95,13 +95,16 @@ def test_simulate_has_no_import_cycle() -> None:
 
 def test_the_engines_stand_on_the_shared_modules() -> None:
     """The layout the no-cycle rule leads to: ``spec``, ``status`` and ``packing`` below
-    both engines, the engines side by side, ``seeks`` above them."""
+    the one seek loop (``loop``), the loop below both engines, the engines side by side,
+    ``seeks`` above them."""
     g = import_graph(SRC)
     below = {"spec", "status", "packing"}
     for m in below:
-        assert not g[m] & {"kernel", "lanes", "seeks"}, (m, sorted(g[m]))
+        assert not g[m] & {"loop", "kernel", "lanes", "seeks"}, (m, sorted(g[m]))
+    assert {"packing", "status"} <= g["loop"] and not g["loop"] & {"kernel", "lanes", "seeks"}
     assert "kernel" not in g["lanes"] and "lanes" not in g["kernel"]
-    assert {"packing", "status"} <= g["kernel"] and {"packing", "status"} <= g["lanes"]
+    assert "loop" in g["kernel"] and "loop" in g["lanes"]
+    assert "packing" in g["kernel"] and "packing" in g["lanes"]
     assert not g["kernel"] & {"seeks"} and not g["lanes"] & {"seeks"}
     assert not g["status"] - {"__init__"}, "status needs nothing else of the package"
 

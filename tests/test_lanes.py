@@ -136,14 +136,14 @@ def test_auto_dispatch_and_the_scalar_fallbacks(monkeypatch):
     assert simulate_seeks(SeekSpec.uniform(8.0, small - 1, duration_s=0.01), system).engine == "scalar"
     spec = SeekSpec.uniform(8.0, small, duration_s=0.01)
     assert simulate_seeks(spec, system).engine == "lanes"
+    # the one seek loop records trajectories and takes tabulated references and excitations
+    # on the lanes as on one lane
     rec = simulate_seeks(spec, system, record=[1])
-    assert rec.engine == "scalar" and 1 in rec.trajectories
+    assert rec.engine == "lanes" and 1 in rec.trajectories
     assert_identical(rec.metrics, simulate_seeks(spec, system).metrics)
     n_upd = int(round(0.01 / system.design.model.Tm))
-    assert simulate_seeks(spec, system, excitation_u=np.zeros(n_upd)).engine == "scalar"
-    assert simulate_seeks(spec, system, reference=np.zeros((n_upd + 1, 2))).engine == "scalar"
-    with pytest.raises(vsme.ParameterError, match="engine.*records trajectories"):
-        simulate_seeks(spec, system, record=[0], engine="lanes")
+    assert simulate_seeks(spec, system, excitation_u=np.zeros(n_upd)).engine == "lanes"
+    assert simulate_seeks(spec, system, reference=np.zeros((n_upd + 1, 2))).engine == "lanes"
     with pytest.raises(vsme.ParameterError, match="engine"):
         simulate_seeks(spec, system, engine="gpu")
     monkeypatch.setenv(ENGINE_ENV, "scalar")
@@ -152,6 +152,66 @@ def test_auto_dispatch_and_the_scalar_fallbacks(monkeypatch):
     monkeypatch.setenv(ENGINE_ENV, "simd")
     with pytest.raises(vsme.ParameterError, match=ENGINE_ENV):
         simulate_seeks(spec, system)
+
+
+def _nss_system() -> SeekSystem:
+    """The NSS benchmark drive (M. Hirata, T. Hara, 2007; examples/nss.toml cites its source)."""
+    from pathlib import Path
+
+    from vsme.config.loader import load_config
+
+    return SeekSystem.from_config(load_config(Path(__file__).resolve().parents[1] / "examples" / "nss.toml"))
+
+
+def _same_trajectories(a, b):
+    assert a.keys() == b.keys()
+    for i in a:
+        assert a[i].keys() == b[i].keys()
+        for ch in a[i]:
+            assert a[i][ch].shape == b[i][ch].shape and np.array_equal(a[i][ch], b[i][ch]), (i, ch)
+
+
+@pytest.mark.parametrize("preset", ["default", "nss"])
+def test_trajectories_references_and_excitations_are_the_same_on_lanes(preset):
+    """Everything the scalar engine takes, the lanes take, bit for bit: trajectories of
+    seeks recorded anywhere in a batch (one that diverges: its record ends where it did),
+    a tabulated reference (tracking) and both excitations, on the default drive and on
+    the NSS benchmark drive (examples/nss.toml)."""
+    system = SeekSystem.from_config() if preset == "default" else _nss_system()
+    spec = batch(n=40, seed=8, hi=300.0)
+    rec = [0, 7, 16, 33, 39]
+    a, b = (simulate_seeks(spec, system, seed=3, record=rec, engine=e) for e in ("scalar", "lanes"))
+    assert (a.engine, b.engine) == ("scalar", "lanes")
+    assert_identical(a.metrics, b.metrics)
+    _same_trajectories(a.trajectories, b.trajectories)
+    # seeks that diverge (the discontinuous term's wrong sign): their records end where they did
+    wrong = SeekSystem.from_config(vsme.default_config().with_overrides(
+        drive={"friction": False, "bias_current_a": 0.01})).with_vsm(
+        law="eq42", gamma=2.0, delta_tracks=0.05, sign=-1.0)
+    spec = batch(n=40, seed=3, lo=0.01, hi=1.0, duration_s=0.02)
+    ended = np.flatnonzero(simulate_seeks(spec, wrong, seed=3).metrics["status"] == 2)
+    assert ended.size >= 2
+    rec = [0, *ended[:4].tolist(), 39]
+    a, b = (simulate_seeks(spec, wrong, seed=3, record=rec, engine=e) for e in ("scalar", "lanes"))
+    assert_identical(a.metrics, b.metrics)
+    _same_trajectories(a.trajectories, b.trajectories)
+    assert all(a.trajectories[i]["t_s"].size < int(0.02 / wrong.design.model.Tm) for i in ended[:4])
+    n_upd = int(np.ceil(0.012 / system.design.model.Ts - 1e-9)) * system.design.model.r
+    t = np.arange(n_upd + 1) * system.design.model.Tm
+    w = 2 * np.pi * 300.0
+    ref = np.c_[0.3 * system.track_rad * np.sin(w * t), 0.3 * system.track_rad * w * np.cos(w * t)]
+    rng = np.random.default_rng(5)
+    exc_u = 0.01 * rng.standard_normal(n_upd - 10)  # shorter than the record: zero after
+    exc_y = 0.02 * system.track_rad * rng.standard_normal(n_upd // system.design.model.r)
+    kw = dict(seed=4, record=[0, 5], reference=ref, excitation_u=exc_u, excitation_y=exc_y)
+    track = SeekSpec.uniform(0.0, 24, duration_s=0.012)
+    a, b = (simulate_seeks(track, system, engine=e, **kw) for e in ("scalar", "lanes"))
+    assert_identical(a.metrics, b.metrics)
+    _same_trajectories(a.trajectories, b.trajectories)
+    # the excitations and the reference are in the loop: the record differs without them
+    c = simulate_seeks(track, system, engine="lanes", seed=4, record=[0, 5], reference=ref)
+    assert not np.array_equal(a.trajectories[0]["plant_current_a"], c.trajectories[0]["plant_current_a"])
+    assert np.max(np.abs(a.trajectories[0]["reference_tracks"])) == pytest.approx(0.3, rel=1e-3)
 
 
 def test_lane_kernel_is_packed_and_never_contracts():
@@ -240,3 +300,21 @@ def test_the_noise_is_counted_from_the_generator_source():
     _python(_log_split)(Counted(1.2, c), Counted(-3.0, c))
     assert c["flops"] == 30 and c["divisions"] == 1 and c["other"] == 1
     assert ops.flops == 30 + 36 + 4 + 6
+
+
+def test_a_lane_block_is_read_row_by_row_from_its_base_and_must_be_c_contiguous() -> None:
+    """Rows of a block are addressed as ``row * LANES`` doubles from its base (not through
+    the array's strides), so a block of another layout is refused when a kernel compiles."""
+    from vsme._simd import lane_get, lane_put
+
+    @numba.njit
+    def copy_row(a, out, row):  # noqa: ANN001
+        lane_put(out, 0, lane_get(a, row))
+
+    a = np.arange(3.0 * LANES).reshape(3, LANES)
+    out = np.zeros((1, LANES))
+    for row in range(3):
+        copy_row(a, out, row)
+        assert np.array_equal(out[0], a[row])
+    with pytest.raises(TypeError, match="C-contiguous float64"):
+        copy_row(np.zeros((3, 2 * LANES))[:, ::2], out, 0)

@@ -59,7 +59,7 @@ def test_members_and_values() -> None:
 
 
 def test_the_kernels_constants_are_the_enums_codes() -> None:
-    from vsme.simulate import kernel, lanes, packing
+    from vsme.simulate import kernel, loop, packing
 
     assert (STATUS_OK, STATUS_SATURATED, STATUS_DIVERGED, STATUS_UNSETTLED) == tuple(SeekStatus)
     assert all(type(c) is int for c in (STATUS_OK, STATUS_SATURATED, STATUS_DIVERGED, STATUS_UNSETTLED))
@@ -67,8 +67,8 @@ def test_the_kernels_constants_are_the_enums_codes() -> None:
     assert (kernel.STATUS_OK, kernel.STATUS_SATURATED, kernel.STATUS_DIVERGED) == (0, 1, 2)
     assert kernel.METRICS is packing.METRICS and kernel.CHANNELS is packing.CHANNELS
     assert kernel.Plant is packing.Plant and kernel.make_batch is packing.make_batch
-    assert kernel.write_metrics is packing.write_metrics is lanes.write_metrics
-    assert (lanes._OK, lanes._SATURATED, lanes._DIVERGED) == (0.0, 1.0, 2.0)
+    assert kernel.write_metrics is packing.write_metrics is loop.write_metrics
+    assert (loop._OK, loop._SATURATED, loop._DIVERGED) == (0.0, 1.0, 2.0)  # the seek loop's float rows
     assert packing.METRICS[packing.M_STATUS] == "status"
 
 

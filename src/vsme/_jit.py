@@ -31,6 +31,7 @@ KERNEL_SOURCES: tuple[str, ...] = (
     "runtime/reference.py",
     "simulate/kernel.py",
     "simulate/lanes.py",
+    "simulate/loop.py",
     "simulate/packing.py",
     "simulate/rng.py",
     "simulate/rng_kernels.py",

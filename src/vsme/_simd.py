@@ -37,7 +37,7 @@ from . import _jit as _numba_setup  # noqa: F401  (the cache directory, before a
 
 __all__ = ["LANES", "F64Lanes", "LaneMask", "lane_get", "lane_put", "lane_zero", "where", "lane_floor",
            "lane_floor_int", "lane_sqrt", "f64_from_bits", "bits_from_f64", "lane_finite", "lane_all", "lane_any",
-           "lane_not", "vec_fma"]
+           "lane_not", "vec_fma", "lane_count", "cell", "set_cell", "clear_lane"]
 
 #: Seeks per lane block: two AVX-512 registers of doubles (four AVX2 registers), so that
 #: two independent instruction streams hide the latency of each operation.
@@ -192,10 +192,13 @@ def vec_fma(typingctx: Any, a: Any, b: Any, c: Any) -> Any:
 
 
 def _row_pointer(context: Any, builder: Any, aty: Any, arr: Any, row: Any) -> Any:
+    """Row ``row`` of a C-contiguous ``(rows, LANES)`` block: ``data + row LANES`` doubles,
+    an offset the compiler knows (the array's runtime strides are not read, which keeps
+    each row's address a constant from the block's base; :func:`_lane_block` refuses any
+    other layout when the kernel compiles)."""
     ary = context.make_array(aty)(context, builder, arr)
-    zero = ir.Constant(cgutils.intp_t, 0)
-    ptr = cgutils.get_item_pointer(context, builder, aty, ary, [row, zero], wraparound=False)
-    return builder.bitcast(ptr, ir.PointerType(ir.VectorType(ir.DoubleType(), LANES)))
+    base = builder.bitcast(ary.data, ir.PointerType(ir.VectorType(ir.DoubleType(), LANES)))
+    return builder.gep(base, [row], inbounds=True)
 
 
 @intrinsic
@@ -451,3 +454,77 @@ def _lane_not_ol(m: Any) -> Any:
         return lambda m: _mnot(m)
     return lambda m: not m
 
+
+
+# ----------------------------------------------------------------------------- one lane of a block
+# The seek loop's hand-over (:mod:`vsme.simulate.loop`) reads and writes one lane of a
+# state block at a time: ``arr[row, lane]`` of a 2-D block, ``arr[row]`` of a 1-D state
+# array (one lane: ``lane`` is 0).
+def lane_count(arr: Any) -> int:
+    """Lanes of a state array: ``arr.shape[1]`` (2-D block) or 1 (1-D)."""
+    return int(arr.shape[1]) if np.ndim(arr) == 2 else 1
+
+
+def cell(arr: Any, row: int, lane: int) -> Any:
+    """``arr[row, lane]`` of a 2-D block, ``arr[row]`` of a 1-D state array."""
+    return arr[row, lane] if np.ndim(arr) == 2 else arr[row]
+
+
+def set_cell(arr: Any, row: int, lane: int, v: Any) -> None:
+    """Write ``arr[row, lane]`` (2-D) or ``arr[row]`` (1-D)."""
+    if np.ndim(arr) == 2:
+        arr[row, lane] = v
+    else:
+        arr[row] = v
+
+
+def clear_lane(arr: Any, lane: int) -> None:
+    """Zero every row of one lane: ``arr[:, lane]`` (2-D) or all of a 1-D array."""
+    if np.ndim(arr) == 2:
+        arr[:, lane] = 0.0
+    else:
+        arr[:] = 0.0
+
+
+def _two_d(arr: Any) -> bool:
+    return isinstance(arr, types.Array) and arr.ndim == 2
+
+
+@overload(lane_count, strict=False)
+def _lane_count_ol(arr: Any) -> Any:
+    if _two_d(arr):
+        return lambda arr: arr.shape[1]
+    return lambda arr: 1
+
+
+@overload(cell, strict=False)
+def _cell_ol(arr: Any, row: Any, lane: Any) -> Any:
+    if _two_d(arr):
+        return lambda arr, row, lane: arr[row, lane]
+    return lambda arr, row, lane: arr[row]
+
+
+@overload(set_cell, strict=False)
+def _set_cell_ol(arr: Any, row: Any, lane: Any, v: Any) -> Any:
+    if _two_d(arr):
+        def impl2(arr: Any, row: Any, lane: Any, v: Any) -> None:
+            arr[row, lane] = v
+        return impl2
+
+    def impl1(arr: Any, row: Any, lane: Any, v: Any) -> None:
+        arr[row] = v
+    return impl1
+
+
+@overload(clear_lane, strict=False)
+def _clear_lane_ol(arr: Any, lane: Any) -> Any:
+    if _two_d(arr):
+        def impl2(arr: Any, lane: Any) -> None:
+            for q in range(arr.shape[0]):
+                arr[q, lane] = 0.0
+        return impl2
+
+    def impl1(arr: Any, lane: Any) -> None:
+        for q in range(arr.shape[0]):
+            arr[q] = 0.0
+    return impl1

@@ -240,28 +240,28 @@ def reference_ops(moving: bool) -> tuple[OpCount, OpCount]:
 
 
 def engine_ops(system: SeekSystem) -> tuple[OpCount, OpCount]:
-    """The engine's own arithmetic around the kernels (``_one_seek`` of
-    :mod:`vsme.simulate.kernel`, read line by line): ``(per update, per frame)``.
+    """The loop's own arithmetic around the kernels (:func:`~vsme.simulate.loop.seek_loop`,
+    read line by line): ``(per update, per frame)``.
 
-    Per update: the head position ``C x`` (``2 n_p``), the time ``j Tm`` and ``t + Tm``
-    (2), the estimation error ``C xhat`` and its square sum (``2 n_c + 4``), the position
-    error (1), the settle and seek-failure bookkeeping (``t - since`` twice and the PES
-    while settled, one division: 6, counted at every update, an upper bound) and the
-    torque input ``bias + noise level z`` (3); with modelled delay the reference currents'
-    arguments and scaling (7, two divisions by ``Kf``; without it they are not used, and
-    the lane engine does not compute them). Per frame: the PES ``y / track``, noise, ADC
-    rounding and back to rad (up to 8, one division), and the noise itself: a
-    Box-Muller pair per frame, counted from the generator's own source
-    (:func:`rng_ops`).
+    Per update: the head position ``C x`` (``2 n_p``), the time ``j Tm``, ``t + Tm`` and
+    ``j + 1`` (3), the estimation error ``C xhat`` and its square sum (``2 n_c + 4``), the
+    position error (1), the settle and seek-failure bookkeeping (``t - since`` twice and
+    the PES's square sum and count while settled: 5, counted at every update, an upper
+    bound); with modelled delay the reference currents' arguments and scaling (7, two
+    divisions by ``Kf``; without it they are not used, and the loop does not compute
+    them). Per frame: the PES ``y / track``, noise, ADC rounding and back to rad (up to
+    8, one division), the PES against the target (2, one division), the torque input
+    ``bias + noise level z`` (3), and the noise itself: a Box-Muller pair per frame,
+    counted from the generator's own source (:func:`rng_ops`).
     """
     n_p = system.plan.C.size
     n_c = system.design.model.n
     dm = system.drive
-    update = OpCount(flops=2 * n_p + 2 + 2 * n_c + 4 + 1 + 6 + 3, divisions=1, other=6)
+    update = OpCount(flops=2 * n_p + 3 + 2 * n_c + 4 + 1 + 5, divisions=0, other=6)
     if _lag(system):
         update = update + OpCount(flops=7 + 2, divisions=2)
-    frame = OpCount(flops=2 + (3 if dm.pes_noise_tracks > 0 else 0) + (3 if dm.pes_lsb_tracks > 0 else 0),
-                    divisions=1 if dm.pes_lsb_tracks > 0 else 0, other=1)
+    frame = OpCount(flops=2 + (3 if dm.pes_noise_tracks > 0 else 0) + (3 if dm.pes_lsb_tracks > 0 else 0) + 2 + 3,
+                    divisions=1 + (1 if dm.pes_lsb_tracks > 0 else 0), other=1)
     return update, frame + rng_ops()
 
 

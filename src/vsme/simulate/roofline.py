@@ -146,8 +146,9 @@ _FMA = re.compile(r"\bvf(?:n?m(?:add|sub))\d*[ps]d\b")
 
 
 def lane_asm_summary(system: Any = None) -> dict[str, Any]:
-    """Double arithmetic instructions of the lane engine's block kernel, compiled afresh
-    (numba does not keep the assembly of cached code) on a two-seek batch.
+    """Double arithmetic instructions of the lane engine's block kernel (the seek loop on a
+    lane block, :func:`~vsme.simulate.loop.seek_loop`), compiled afresh (numba does not
+    keep the assembly of cached code) on a two-seek batch.
 
     Returns
     -------
@@ -157,20 +158,28 @@ def lane_asm_summary(system: Any = None) -> dict[str, Any]:
         lane-by-lane parts: random numbers, refills); ``fma``: fused multiply-adds
         (must be 0: no contraction); ``packed_fraction``.
     """
-    from .lanes import _run_block
-    from .packing import METRICS, make_batch, pack
+    import types
+
+    from . import lanes, loop
+    from .packing import CHANNELS, METRICS, Inputs, Outputs, make_batch, pack
     from .spec import SeekSpec
     from .system import SeekSystem
 
     sysm = SeekSystem.from_config() if system is None else system
     spec = SeekSpec.uniform(8.0, 2, duration_s=0.01)
-    cp, plant, loop = pack(sysm)
+    cp, plant, lp = pack(sysm)
     tseek = np.asarray(sysm.seek_duration(spec.distance_tracks), dtype=float)
     n_upd = np.full(2, 3 * sysm.design.model.r, dtype=np.int64)
     batch = make_batch(sysm, spec.distance_tracks * sysm.track_rad, tseek, n_upd, spec)
-    fresh = numba.njit(nogil=True)(_run_block.py_func)
-    fresh(cp, plant, loop, batch, np.uint64(0), np.zeros((2, len(METRICS))), np.arange(2, dtype=np.int64))
-    asm = "\n".join(fresh.inspect_asm().values())
+    # the block and its seek loop compiled afresh (the loop's code is the block's)
+    g = dict(vars(lanes))
+    g["seek_loop"] = numba.njit(nogil=True)(types.FunctionType(loop.seek_loop.py_func.__code__, dict(vars(loop)),
+                                                                "seek_loop"))
+    fresh = numba.njit(nogil=True)(types.FunctionType(lanes._run_block.py_func.__code__, g, "_run_block"))
+    fresh(cp, plant, lp, batch, Inputs(np.zeros((0, 2)), np.zeros(0), np.zeros(0)), np.uint64(0),
+          Outputs(np.zeros((2, len(METRICS))), np.zeros((0, 1, len(CHANNELS))), np.full(2, -1, dtype=np.int64)),
+          np.arange(2, dtype=np.int64))
+    asm = "\n".join(g["seek_loop"].inspect_asm().values())  # with the kernels it calls, as linked into it
     counts = {"packed_zmm": 0, "packed_ymm": 0, "packed_xmm": 0, "scalar": 0}
     for kind, reg in _ARITH.findall(asm):
         counts["scalar" if kind == "sd" else f"packed_{reg}mm"] += 1

@@ -42,9 +42,10 @@ __all__ = [
 
 #: The engines :func:`simulate_seeks` runs: ``auto`` chooses ``lanes`` (blocks of seeks in
 #: SIMD lanes, :mod:`vsme.simulate.lanes`) when the batch qualifies, else ``scalar`` (one
-#: seek per core at a time, :mod:`vsme.simulate.kernel`, which also records
-#: trajectories and takes a tabulated reference or an excitation). Both give the same
-#: metrics, bit for bit.
+#: seek per core at a time, :mod:`vsme.simulate.kernel`, which also runs drives that are
+#: not in modal form and the compiled C controllers). Both run the one seek loop
+#: (:mod:`vsme.simulate.loop`), record trajectories, take a tabulated reference and the
+#: excitations, and give the same metrics and trajectories, bit for bit.
 ENGINES = ("auto", "lanes", "scalar")
 #: ``auto`` runs the lane engine on batches of at least this many seeks per numba thread
 #: (smaller batches finish sooner one seek per thread on the scalar engine).
@@ -133,10 +134,9 @@ def simulate_seeks(
         code, so they seek whole tracks and take no ``excitation_y``.
     engine : {"auto", "lanes", "scalar"}
         :data:`ENGINES`: ``auto`` runs the lane engine unless the batch is small
-        (:data:`LANE_SEEKS_PER_THREAD`), records trajectories, has a tabulated
-        reference or an excitation, or the drive is not in modal form (the environment
-        variable :data:`ENGINE_ENV` may replace ``auto``); ``lanes`` insists on it (a
-        batch it cannot run is an error).
+        (:data:`LANE_SEEKS_PER_THREAD`), the drive is not in modal form or a C
+        controller is in the loop (the environment variable :data:`ENGINE_ENV` may
+        replace ``auto``); ``lanes`` insists on it (a batch it cannot run is an error).
 
     Returns
     -------
@@ -225,11 +225,12 @@ def simulate_seeks(
             )
         used = "scalar"
     else:
-        used = _engine(engine, sysm, B, bool(rec_list), reference is not None, exc_u.size > 0 or exc_y.size > 0)
+        used = _engine(engine, sysm, B)
     if used == "lanes":
         from .lanes import run_lanes
 
-        run_lanes(sysm, spec.distance_tracks * sysm.track_rad, tseek, n_upd, spec, seed, out)
+        run_lanes(sysm, spec.distance_tracks * sysm.track_rad, tseek, n_upd, spec, seed, ref_tab, exc_u, exc_y,
+                  out, rec, rec_index)
     else:
         run_batch(sysm, spec.distance_tracks * sysm.track_rad, tseek, n_upd, spec, seed, ref_tab, exc_u, exc_y,
                   out, rec, rec_index, controller=loaded)
@@ -248,7 +249,7 @@ def simulate_seeks(
     return SeekResults(metrics=metrics, trajectories=trajectories, spec=spec, engine=used)
 
 
-def _engine(engine: str, system: SeekSystem, seeks: int, record: bool, reference: bool, excitation: bool) -> str:
+def _engine(engine: str, system: SeekSystem, seeks: int) -> str:
     """The engine that runs a batch (:data:`ENGINES`; ``auto`` as :data:`ENGINE_ENV` sets it)."""
     if engine == "auto":
         engine = os.environ.get(ENGINE_ENV, "auto").strip() or "auto"
@@ -263,10 +264,9 @@ def _engine(engine: str, system: SeekSystem, seeks: int, record: bool, reference
         return "scalar"
     from .lanes import supports
 
-    why = ("it records trajectories" if record else "it has a tabulated reference" if reference else
-           "it has an excitation" if excitation else "" if supports(system) else "the drive is not in modal form")
-    if not why:
+    if supports(system):
         return "lanes"
     if engine == "lanes":
-        raise ParameterError("engine", f"the lane engine cannot run this batch: {why}; use engine='auto' or 'scalar'")
+        raise ParameterError("engine", "the lane engine cannot run this batch: the drive is not in modal form; use "
+                                       "engine='auto' or 'scalar'")
     return "scalar"
