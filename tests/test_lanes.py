@@ -316,5 +316,6 @@ def test_a_lane_block_is_read_row_by_row_from_its_base_and_must_be_c_contiguous(
     for row in range(3):
         copy_row(a, out, row)
         assert np.array_equal(out[0], a[row])
-    with pytest.raises(TypeError, match="C-contiguous float64"):
+    # numba re-raises the overload's TypeError as a TypingError in some releases (0.59)
+    with pytest.raises((TypeError, numba.core.errors.TypingError), match="C-contiguous float64"):
         copy_row(np.zeros((3, 2 * LANES))[:, ::2], out, 0)
