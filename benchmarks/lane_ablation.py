@@ -47,29 +47,28 @@ VARIANTS: dict[str, list[tuple[str, str]]] = {
 }
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--rounds", type=int, default=10)
-    ap.add_argument("--seeks", type=int, default=1024)
-    ap.add_argument("--one-lane", action="store_true", help="the scalar engine's block (one lane) instead")
-    a = ap.parse_args()
-    numba.set_num_threads(1)
+def build(one_lane: bool, seeks: int, names: list[str] | None = None) -> tuple[dict, tuple, int]:
+    """Compile the variants ``names`` (all of :data:`VARIANTS` by default) into an engine's block.
+
+    Returns the compiled kernels by name, the arguments that run a batch of ``seeks``
+    benchmark seeks (8 tracks, 10 ms) through any of them, and the steps per seek.
+    """
     src = textwrap.dedent(inspect.getsource(seek_loop_module.seek_loop.py_func)).split("\n", 1)[1]  # no decorator
-    block = kernel._one_lane if a.one_lane else lanes._run_block
+    block = kernel._one_lane if one_lane else lanes._run_block
     sysm = SeekSystem.from_config()
-    spec = SeekSpec.uniform(8.0, a.seeks, duration_s=0.01)
+    spec = SeekSpec.uniform(8.0, seeks, duration_s=0.01)
     cp, plant, loop = pack(sysm)
     tseek = np.asarray(sysm.seek_duration(spec.distance_tracks), dtype=float)
     steps = int(np.ceil(0.01 / sysm.design.model.Ts - 1e-9)) * sysm.design.model.r
-    batch = make_batch(sysm, spec.distance_tracks * sysm.track_rad, tseek, np.full(a.seeks, steps, dtype=np.int64),
+    batch = make_batch(sysm, spec.distance_tracks * sysm.track_rad, tseek, np.full(seeks, steps, dtype=np.int64),
                        spec)
     inputs = Inputs(np.zeros((0, 2)), np.zeros(0), np.zeros(0))
-    order = np.arange(a.seeks, dtype=np.int64)
-    out = Outputs(np.zeros((a.seeks, 12)), np.zeros((0, 1, len(CHANNELS))), np.full(a.seeks, -1, dtype=np.int64))
+    order = np.arange(seeks, dtype=np.int64)
+    out = Outputs(np.zeros((seeks, 12)), np.zeros((0, 1, len(CHANNELS))), np.full(seeks, -1, dtype=np.int64))
     kernels = {}
-    for name, edits in VARIANTS.items():
+    for name in VARIANTS if names is None else names:
         s = src
-        for old, new in edits:
+        for old, new in VARIANTS[name]:
             if old not in s:
                 raise SystemExit(f"lane_ablation: the loop no longer has the line of {name!r}: {old.strip()}")
             s = s.replace(old, new)
@@ -79,11 +78,22 @@ def main() -> None:
         g["seek_loop"] = numba.njit(nogil=True)(ns["seek_loop"])
         kernels[name] = numba.njit(nogil=True)(types.FunctionType(block.py_func.__code__, g, block.__name__))
         kernels[name](cp, plant, loop, batch, inputs, np.uint64(0), out, order[: lanes.LANES])
+    return kernels, (cp, plant, loop, batch, inputs, np.uint64(0), out, order), steps
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--rounds", type=int, default=10)
+    ap.add_argument("--seeks", type=int, default=1024)
+    ap.add_argument("--one-lane", action="store_true", help="the scalar engine's block (one lane) instead")
+    a = ap.parse_args()
+    numba.set_num_threads(1)
+    kernels, args, steps = build(a.one_lane, a.seeks)
     best = dict.fromkeys(kernels, np.inf)
     for _ in range(a.rounds):
         for name, k in kernels.items():
             c0 = time.process_time()
-            k(cp, plant, loop, batch, inputs, np.uint64(0), out, order)
+            k(*args)
             best[name] = min(best[name], (time.process_time() - c0) / (a.seeks * steps) * 1e9)
     print(f"{'scalar engine (one lane)' if a.one_lane else 'lane engine'}, one thread, {a.seeks} seeks x {steps} "
           f"steps, best of {a.rounds}: {best['full']:.2f} CPU ns per step")
@@ -91,7 +101,6 @@ def main() -> None:
     for name, v in best.items():
         if name != "full":
             print(f"{name:<26} {v:>8.2f} {best['full'] - v:>9.2f}")
-
 
 if __name__ == "__main__":
     main()
