@@ -93,6 +93,49 @@ def test_stage_figures_are_made_of_their_parts(staged):
         assert out["engines_scaling"] * out["campaign_path_efficiency"] == pytest.approx(out["campaign_efficiency"])
 
 
+def test_the_start_up_is_reported_apart_from_the_steady_path(staged):
+    _, out, _ = staged
+    full = out["campaign_runs"]["full"]
+    assert full["chunks"] > 2  # more chunks than workers: a steady state to measure
+    assert 0.0 < out["campaign_first_chunk_s"] <= full["total_s"]
+    assert out["campaign_steady_seeks_per_s"] == full["steady_seeks_per_s"] > 0.0
+    side = out["engines_side_by_side_seeks_per_s"]
+    if side is None:
+        assert out["campaign_steady_path_efficiency"] is None
+    else:
+        assert out["campaign_steady_path_efficiency"] == pytest.approx(out["campaign_steady_seeks_per_s"] / side)
+    # the bench ran its engines first, so the campaigns' processes load every kernel from numba's cache
+    assert out["campaign_kernels_compiled"] == 0
+    text = "\n".join(_lines_of(out))
+    assert f"first chunk on disk after {out['campaign_first_chunk_s']:.2f} s" in text and "WARNING" not in text
+    warned = "\n".join(_lines_of(dict(out, campaign_kernels_compiled=3)))
+    assert "WARNING: 3 kernel(s) compiled inside the campaign" in warned
+
+
+def _lines_of(out):
+    from vsme.cli.bench_cmd import _campaign_lines
+
+    return _campaign_lines(dict(out, campaign_target={"efficiency_min": EFFICIENCY_TARGET}, campaign_meets_target=False))
+
+
+def test_kernels_compiled_counts_the_cache_misses_of_the_engine_modules(tmp_path, monkeypatch):
+    import importlib.util
+    import sys
+
+    from vsme.campaign.bench import kernels_compiled
+
+    (tmp_path / "fake_engine.py").write_text("import numba\n\n\n@numba.njit(cache=True)\ndef k(x):\n    return x + 1\n")
+    spec = importlib.util.spec_from_file_location("fake_engine", tmp_path / "fake_engine.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    monkeypatch.setitem(sys.modules, "vsme.simulate.kernel", mod)  # stands in for an engine module
+    before = kernels_compiled()
+    assert mod.k(1) == 2  # not in any cache yet: compiled
+    assert kernels_compiled() == before + 1
+    assert mod.k(2) == 3  # the same signature again: nothing new
+    assert kernels_compiled() == before + 1
+
+
 def test_human_lines_judge_the_target(staged):
     from vsme.cli.bench_cmd import _campaign_lines
 

@@ -28,6 +28,15 @@ reference and ``[seek] post_seek_s`` as every campaign's seeks are. What is meas
   ``campaign_path_efficiency`` = the campaign over the engines side by side (what the
   chunks, Parquet, checksums and progress leave), whose product is
   ``campaign_efficiency``;
+* the start-up apart: ``campaign_first_chunk_s``, the first chunk on disk after the call
+  (the workers starting, numba's first use in the process and the kernels loading from
+  its cache, one chunk); ``campaign_steady_seeks_per_s``, the seeks of the chunks that
+  land after the first ``workers`` over the time from the ``workers``-th chunk on disk to
+  the last, and ``campaign_steady_path_efficiency``, that over the engines side by side
+  (what the path costs once started; ``None`` with fewer than ``workers + 1`` chunks);
+  ``campaign_kernels_compiled``, the kernel signatures the campaigns compiled instead of
+  loading from numba's cache (:func:`kernels_compiled`; not 0 means the timed window
+  held the compiler);
 * memory: the same campaign at a quarter of the seeks first, each in its own process,
   so each peak is its own: the peak resident set of the campaign's process (its local
   workers are its threads; ``VmHWM`` where ``/proc`` has it) and of the largest process
@@ -55,7 +64,7 @@ from typing import Any
 from .._errors import ParameterError, SimulationError
 from .._validate import as_int
 
-__all__ = ["campaign_bench", "remove_campaign", "bench_config", "check_campaign_seeks", "run_child",
+__all__ = ["campaign_bench", "remove_campaign", "bench_config", "check_campaign_seeks", "run_child", "kernels_compiled",
            "BENCH_POPULATION", "DEFAULT_CAMPAIGN_SEEKS", "MIN_CAMPAIGN_SEEKS", "MAX_CAMPAIGN_SEEKS",
            "CAMPAIGN_WORKERS", "EFFICIENCY_TARGET", "ENGINE_SEEKS"]
 
@@ -118,22 +127,49 @@ def _cpu_s(who: int) -> float:
     return ru.ru_utime + ru.ru_stime
 
 
+def kernels_compiled() -> int:
+    """Signatures the engines' kernels compiled in this process instead of loading them from
+    numba's cache (``Dispatcher.stats.cache_misses`` of the engine modules loaded so far): a
+    campaign that compiles inside its timed window is timing the compiler, not the campaign."""
+    import numba
+
+    n = 0
+    for name in ("vsme.simulate.lanes", "vsme.simulate.kernel"):
+        mod = sys.modules.get(name)
+        for obj in vars(mod).values() if mod is not None else ():
+            if isinstance(obj, numba.core.dispatcher.Dispatcher):
+                n += sum(obj.stats.cache_misses.values())
+    return n
+
+
 def run_child(seeks: int, workers: int, out: str) -> dict[str, Any]:
     """The campaign of the bench in this (fresh) process; returns what :func:`campaign_bench` reports of it."""
     from .runner import run_campaign
 
     cfg = bench_config()
     marks: list[float] = []
+    landed: list[tuple[float, int]] = []  # (s since the call, seeks) of each chunk as it lands on disk
+
+    def on_chunk(a: int, b: int) -> None:
+        marks.append(_cpu_s(resource.RUSAGE_SELF))
+        landed.append((time.perf_counter() - t0, b - a))
+
     cpu0 = _cpu_s(resource.RUSAGE_SELF)
     t0 = time.perf_counter()
-    res = run_campaign(cfg, seeks=seeks, seed=_SEED, out=out, workers=workers,
-                       on_chunk=lambda _a, _b: marks.append(_cpu_s(resource.RUSAGE_SELF)))
+    res = run_campaign(cfg, seeks=seeks, seed=_SEED, out=out, workers=workers, on_chunk=on_chunk)
     total = time.perf_counter() - t0
     session = res.summary["throughput"]["last_session"]
+    # the steady state: the chunks that land after each worker's first, over the time from the
+    # workers-th chunk on disk to the last (the start-up, kernels loading included, left out)
+    steady = None
+    if len(landed) > workers and landed[-1][0] > landed[workers - 1][0]:
+        steady = sum(n for _t, n in landed[workers:]) / (landed[-1][0] - landed[workers - 1][0])
     return {
         "seeks": seeks, "workers": workers, "chunk_size": res.chunk_size, "chunks": res.chunks_computed,
         "backend": session.get("backend"),
         "compute_s": float(session["wall_s"]), "seeks_per_s": float(session["seeks_per_s"]),
+        "first_chunk_s": landed[0][0] if landed else None, "steady_seeks_per_s": steady,
+        "kernels_compiled": kernels_compiled(),
         "total_s": total, "summary_s": total - float(session["wall_s"]),
         "cpu_s": (marks[-1] if marks else _cpu_s(resource.RUSAGE_SELF)) - cpu0 + _cpu_s(resource.RUSAGE_CHILDREN),
         "peak_rss_parent_mb": _own_peak_rss_mb(),
@@ -339,6 +375,13 @@ def campaign_bench(seeks: int = DEFAULT_CAMPAIGN_SEEKS, workers: int = CAMPAIGN_
         "engines_scaling": None if side is None else side / (workers / eng_wall),
         "campaign_path_efficiency": None if side is None else rate / side,
         "campaign_cpu_efficiency": eng_cpu * seeks / full["cpu_s"],
+        # the start-up apart: the first chunk on disk after the call (workers starting, kernels
+        # loading), and the rate once every worker has finished its first chunk
+        "campaign_first_chunk_s": full["first_chunk_s"],
+        "campaign_steady_seeks_per_s": full["steady_seeks_per_s"],
+        "campaign_steady_path_efficiency": (None if side is None or full["steady_seeks_per_s"] is None
+                                            else full["steady_seeks_per_s"] / side),
+        "campaign_kernels_compiled": int(full["kernels_compiled"] + quarter["kernels_compiled"]),
         "campaign_peak_rss_mb": peak(full),
         "campaign_rss_growth_mb": peak(full) - peak(quarter),
         "campaign_runs": runs,
