@@ -20,7 +20,11 @@ the steps run:
     python benchmarks/instructions.py [--seeks 2048] [--rounds 2] [--repeats 3] [--ablation] [--one-lane]
 
 The instruction counts repeat to 0.1 per step from run to run; the cycles are printed as the
-median and range of ``--repeats`` processes. A machine without ``perf`` or without
+median and range of ``--repeats`` processes. ``--events`` counts more of the core's events
+per step (the names ``perf list`` gives, e.g. on AMD Zen
+``de_dis_cops_from_decoder.disp_op_type.any_fp_dispatch``, the floating-point operations
+dispatched); a run whose counters perf had to multiplex (more events than the core has
+counters: the counts would be estimates) is refused. A machine without ``perf`` or without
 access to its counters (``perf_event_paranoid``) exits with status 2 and says so. With
 ``--ablation`` a run takes minutes: each process compiles its variant.
 """
@@ -37,6 +41,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import NoReturn
 
 #: CSV event names perf prints (``-x,``), in the order they are asked for
 EVENTS = ("instructions", "cycles")
@@ -86,15 +91,23 @@ def _child(what: str, seeks: int, rounds: int, one_lane: bool) -> None:
     print(json.dumps({"cpu_s": cpu, "steps": seeks * steps * rounds}))
 
 
+def _fail(msg: str) -> NoReturn:
+    """One line on stderr, exit status 2 (a refusal, not a crash)."""
+    print(f"instructions: {msg}", file=sys.stderr)
+    raise SystemExit(2)
+
+
 def _counted(what: str, a: argparse.Namespace) -> dict[str, float]:
-    """One child process under ``perf stat``: its counts per step."""
+    """One child process under ``perf stat``: its counts per step (``instructions``, ``cycles`` and
+    the ``--events`` asked for)."""
+    events = EVENTS + tuple(a.events)
     with tempfile.TemporaryDirectory() as d:
         ctl, ack = Path(d, "ctl"), Path(d, "ack")
         os.mkfifo(ctl)
         os.mkfifo(ack)
         fd_ctl, fd_ack = os.open(ctl, os.O_RDWR), os.open(ack, os.O_RDWR)
         try:
-            cmd = ["perf", "stat", "-D", "-1", "--control", f"fd:{fd_ctl},{fd_ack}", "-x,", "-e", ",".join(EVENTS),
+            cmd = ["perf", "stat", "-D", "-1", "--control", f"fd:{fd_ctl},{fd_ack}", "-x,", "-e", ",".join(events),
                    sys.executable, __file__, "--child", what, "--seeks", str(a.seeks), "--rounds", str(a.rounds)]
             if a.one_lane:
                 cmd.append("--one-lane")
@@ -104,17 +117,23 @@ def _counted(what: str, a: argparse.Namespace) -> dict[str, float]:
             os.close(fd_ctl)
             os.close(fd_ack)
     if p.returncode != 0:
-        raise SystemExit(f"instructions: {what} failed: {(p.stderr.strip().splitlines() or ['?'])[-1]}")
+        _fail(f"{what} failed: {(p.stderr.strip().splitlines() or ['?'])[-1]}")
     counts = {}
     for line in p.stderr.splitlines():
         f = line.split(",")
-        if len(f) > 2 and f[2] in EVENTS:
+        if len(f) > 2 and f[2] in events:
             if not f[0].replace(".", "").isdigit():
-                raise SystemExit(f"instructions: perf could not count {f[2]} ({f[0]}); "
-                                 "see /proc/sys/kernel/perf_event_paranoid")
+                _fail(f"perf could not count {f[2]} ({f[0]}); see /proc/sys/kernel/perf_event_paranoid "
+                      "and `perf list`")
+            if len(f) > 4 and f[4] and float(f[4]) < 100.0:
+                _fail(f"perf counted {f[2]} {float(f[4]):.0f} % of the time only (more events than the core has "
+                      "counters, multiplexed): ask for fewer --events")
             counts[f[2]] = float(f[0])
     res = json.loads(p.stdout.strip().splitlines()[-1])
-    return {e: counts[e] / res["steps"] for e in EVENTS} | {"cpu_ns": res["cpu_s"] / res["steps"] * 1e9}
+    missing = [e for e in events if e not in counts]
+    if missing:
+        _fail(f"perf printed no count of {', '.join(missing)}")
+    return {e: counts[e] / res["steps"] for e in events} | {"cpu_ns": res["cpu_s"] / res["steps"] * 1e9}
 
 
 def _row(label: str, runs: list[dict[str, float]]) -> str:
@@ -132,11 +151,14 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=3, help="processes per row (default 3)")
     ap.add_argument("--ablation", action="store_true", help="the seek loop with one part removed at a time")
     ap.add_argument("--one-lane", action="store_true", help="with --ablation: the scalar engine's block")
+    ap.add_argument("--events", default="", help="more perf events to count per step, comma-separated "
+                    "(the names `perf list` gives)")
     ap.add_argument("--child", help=argparse.SUPPRESS)
     a = ap.parse_args()
     for key in ("seeks", "rounds", "repeats"):
         if getattr(a, key) < 1:
             ap.exit(2, f"instructions: --{key} must be at least 1, got {getattr(a, key)}\n")
+    a.events = [e for e in a.events.split(",") if e]
     if a.child:
         _child(a.child, a.seeks, a.rounds, a.one_lane)
         return
@@ -152,7 +174,7 @@ def main() -> None:
         whats = {"lanes": "lanes", "scalar": "scalar"}
         title = "the engines through simulate_seeks"
     for what in whats.values():  # numba compiles or loads each kernel once before anything is counted
-        _counted(what, argparse.Namespace(seeks=16, rounds=1, one_lane=a.one_lane))
+        _counted(what, argparse.Namespace(seeks=16, rounds=1, one_lane=a.one_lane, events=[]))
     runs: dict[str, list[dict[str, float]]] = {name: [] for name in whats}
     for _ in range(a.repeats):  # alternating, so that a change of load falls on every row alike
         for name, what in whats.items():
@@ -161,6 +183,9 @@ def main() -> None:
     print(f"{'per controller step':<26} {'instr':>8} {'range':>6} {'cycles, median (range)':>22} {'CPU ns':>7}")
     for name, r in runs.items():
         print(_row(name, r))
+    for e in a.events:
+        medians = (f"{name} {statistics.median(x[e] for x in r):.2f}" for name, r in runs.items())
+        print(f"{e} per step: " + ", ".join(medians))
     if a.ablation:
         full = statistics.median(r["instructions"] for r in runs["full"])
         print("instructions each part takes: " + ", ".join(

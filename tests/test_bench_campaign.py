@@ -115,7 +115,8 @@ def test_the_start_up_is_reported_apart_from_the_steady_path(staged):
 def _lines_of(out):
     from vsme.cli.bench_cmd import _campaign_lines
 
-    return _campaign_lines(dict(out, campaign_target={"efficiency_min": EFFICIENCY_TARGET}, campaign_meets_target=False))
+    target = {"efficiency_min": EFFICIENCY_TARGET}
+    return _campaign_lines(dict(out, campaign_target=target, campaign_meets_target=False))
 
 
 def test_kernels_compiled_counts_the_cache_misses_of_the_engine_modules(tmp_path, monkeypatch):

@@ -47,3 +47,42 @@ def test_instructions_without_perf_says_so_in_one_line(tmp_path: Path) -> None:
                        check=False)
     assert p.returncode == 2
     assert p.stderr.strip().splitlines() == ["instructions: needs Linux perf (perf stat) on the PATH"]
+
+
+def _fake_perf(tmp_path: Path, stderr_lines: list[str]) -> dict[str, str]:
+    """A ``perf`` on the PATH that prints ``stderr_lines`` as perf stat's CSV and a child's result."""
+    script = tmp_path / "perf"
+    body = "".join(f"print({line!r}, file=sys.stderr)\n" for line in stderr_lines)
+    script.write_text(f"#!{sys.executable}\nimport sys\n{body}print('{{\"cpu_s\": 1.0, \"steps\": 100}}')\n")
+    script.chmod(0o755)
+    return dict(os.environ, PATH=f"{tmp_path}{os.pathsep}{os.environ.get('PATH', '')}")
+
+
+def test_instructions_refuses_multiplexed_counts(tmp_path: Path) -> None:
+    # perf stat -x, fields: value, unit, event, run time, percent of the time counted
+    env = _fake_perf(tmp_path, ["5000,,instructions,1000,40.00,,", "3000,,cycles,1000,40.00,,"])
+    p = subprocess.run([sys.executable, str(BENCH / "instructions.py")], capture_output=True, text=True, env=env,
+                       check=False)
+    assert p.returncode == 2
+    assert p.stderr.strip().splitlines() == [
+        "instructions: perf counted instructions 40 % of the time only (more events than the core has counters, "
+        "multiplexed): ask for fewer --events"]
+
+
+def test_instructions_names_an_event_perf_cannot_count(tmp_path: Path) -> None:
+    env = _fake_perf(tmp_path, ["5000,,instructions,1000,100.00,,", "3000,,cycles,1000,100.00,,",
+                                "<not supported>,,no_such_event,0,100.00,,"])
+    p = subprocess.run([sys.executable, str(BENCH / "instructions.py"), "--events", "no_such_event"],
+                       capture_output=True, text=True, env=env, check=False)
+    # the warm-up counts instructions and cycles only; the first counted row asks for the event
+    assert p.returncode == 2
+    lines = p.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("instructions: perf could not count no_such_event (<not supported>)")
+
+
+def test_instructions_says_when_perf_printed_no_count(tmp_path: Path) -> None:
+    env = _fake_perf(tmp_path, ["5000,,instructions,1000,100.00,,"])
+    p = subprocess.run([sys.executable, str(BENCH / "instructions.py")], capture_output=True, text=True, env=env,
+                       check=False)
+    assert p.returncode == 2
+    assert p.stderr.strip().splitlines() == ["instructions: perf printed no count of cycles"]
