@@ -123,8 +123,10 @@ def _counted(what: str, a: argparse.Namespace) -> dict[str, float]:
         f = line.split(",")
         if len(f) > 2 and f[2] in events:
             if not f[0].replace(".", "").isdigit():
-                _fail(f"perf could not count {f[2]} ({f[0]}); see /proc/sys/kernel/perf_event_paranoid "
-                      "and `perf list`")
+                if f[0] == "<not supported>":  # no such counter here (a kernel or VM without hardware events)
+                    _fail(f"perf cannot count {f[2]} on this machine (<not supported>): `perf list` shows the "
+                          "events its kernel has")
+                _fail(f"perf could not count {f[2]} ({f[0]}); see /proc/sys/kernel/perf_event_paranoid")
             if len(f) > 4 and f[4] and float(f[4]) < 100.0:
                 _fail(f"perf counted {f[2]} {float(f[4]):.0f} % of the time only (more events than the core has "
                       "counters, multiplexed): ask for fewer --events")

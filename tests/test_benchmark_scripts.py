@@ -77,7 +77,17 @@ def test_instructions_names_an_event_perf_cannot_count(tmp_path: Path) -> None:
     # the warm-up counts instructions and cycles only; the first counted row asks for the event
     assert p.returncode == 2
     lines = p.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("instructions: perf could not count no_such_event (<not supported>)")
+    assert lines == ["instructions: perf cannot count no_such_event on this machine (<not supported>): `perf list` "
+                     "shows the events its kernel has"]
+
+
+def test_instructions_points_at_the_paranoia_setting_when_a_count_is_refused(tmp_path: Path) -> None:
+    env = _fake_perf(tmp_path, ["<not counted>,,instructions,0,0.00,,", "3000,,cycles,1000,100.00,,"])
+    p = subprocess.run([sys.executable, str(BENCH / "instructions.py")], capture_output=True, text=True, env=env,
+                       check=False)
+    assert p.returncode == 2
+    assert p.stderr.strip().splitlines() == [
+        "instructions: perf could not count instructions (<not counted>); see /proc/sys/kernel/perf_event_paranoid"]
 
 
 def test_instructions_says_when_perf_printed_no_count(tmp_path: Path) -> None:
