@@ -102,5 +102,6 @@ def main() -> None:
         if name != "full":
             print(f"{name:<26} {v:>8.2f} {best['full'] - v:>9.2f}")
 
+
 if __name__ == "__main__":
     main()

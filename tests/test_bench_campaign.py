@@ -125,13 +125,13 @@ def test_kernels_compiled_counts_the_cache_misses_of_the_engine_modules(tmp_path
 
     from vsme.campaign.bench import kernels_compiled
 
-    (tmp_path / "fake_engine.py").write_text("import numba\n\n\n@numba.njit(cache=True)\ndef k(x):\n    return x + 1\n")
+    (tmp_path / "fake_engine.py").write_text("import numba\n\n\n@numba.njit\ndef k(x):\n    return x + 1\n")
     spec = importlib.util.spec_from_file_location("fake_engine", tmp_path / "fake_engine.py")
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     monkeypatch.setitem(sys.modules, "vsme.simulate.kernel", mod)  # stands in for an engine module
     before = kernels_compiled()
-    assert mod.k(1) == 2  # not in any cache yet: compiled
+    assert mod.k(1) == 2  # no cache to load it from: compiled (a miss; nothing written to numba's cache)
     assert kernels_compiled() == before + 1
     assert mod.k(2) == 3  # the same signature again: nothing new
     assert kernels_compiled() == before + 1

@@ -22,6 +22,12 @@ def _load(name: str):
     return m
 
 
+def _instructions(*args: str, env: dict[str, str] | None = None) -> subprocess.CompletedProcess[str]:
+    """``benchmarks/instructions.py ARGS`` in a subprocess, its output captured."""
+    return subprocess.run([sys.executable, str(BENCH / "instructions.py"), *args], capture_output=True, text=True,
+                          env=env, check=False)
+
+
 def test_every_ablation_edit_finds_its_line_in_the_one_seek_loop() -> None:
     from vsme.simulate import loop
 
@@ -35,16 +41,14 @@ def test_every_ablation_edit_finds_its_line_in_the_one_seek_loop() -> None:
 
 @pytest.mark.parametrize("opt", ["--seeks", "--rounds", "--repeats"])
 def test_instructions_refuses_a_count_below_one_naming_the_option(opt: str) -> None:
-    p = subprocess.run([sys.executable, str(BENCH / "instructions.py"), opt, "0"], capture_output=True, text=True,
-                       check=False)
+    p = _instructions(opt, "0")
     assert p.returncode == 2
     assert p.stderr.strip().splitlines() == [f"instructions: {opt} must be at least 1, got 0"]
 
 
 def test_instructions_without_perf_says_so_in_one_line(tmp_path: Path) -> None:
     env = dict(os.environ, PATH=str(tmp_path))  # an empty directory: no perf on it
-    p = subprocess.run([sys.executable, str(BENCH / "instructions.py")], capture_output=True, text=True, env=env,
-                       check=False)
+    p = _instructions(env=env)
     assert p.returncode == 2
     assert p.stderr.strip().splitlines() == ["instructions: needs Linux perf (perf stat) on the PATH"]
 
@@ -61,8 +65,7 @@ def _fake_perf(tmp_path: Path, stderr_lines: list[str]) -> dict[str, str]:
 def test_instructions_refuses_multiplexed_counts(tmp_path: Path) -> None:
     # perf stat -x, fields: value, unit, event, run time, percent of the time counted
     env = _fake_perf(tmp_path, ["5000,,instructions,1000,40.00,,", "3000,,cycles,1000,40.00,,"])
-    p = subprocess.run([sys.executable, str(BENCH / "instructions.py")], capture_output=True, text=True, env=env,
-                       check=False)
+    p = _instructions(env=env)
     assert p.returncode == 2
     assert p.stderr.strip().splitlines() == [
         "instructions: perf counted instructions 40 % of the time only (more events than the core has counters, "
@@ -72,8 +75,7 @@ def test_instructions_refuses_multiplexed_counts(tmp_path: Path) -> None:
 def test_instructions_names_an_event_perf_cannot_count(tmp_path: Path) -> None:
     env = _fake_perf(tmp_path, ["5000,,instructions,1000,100.00,,", "3000,,cycles,1000,100.00,,",
                                 "<not supported>,,no_such_event,0,100.00,,"])
-    p = subprocess.run([sys.executable, str(BENCH / "instructions.py"), "--events", "no_such_event"],
-                       capture_output=True, text=True, env=env, check=False)
+    p = _instructions("--events", "no_such_event", env=env)
     # the warm-up counts instructions and cycles only; the first counted row asks for the event
     assert p.returncode == 2
     lines = p.stderr.strip().splitlines()
@@ -83,8 +85,7 @@ def test_instructions_names_an_event_perf_cannot_count(tmp_path: Path) -> None:
 
 def test_instructions_points_at_the_paranoia_setting_when_a_count_is_refused(tmp_path: Path) -> None:
     env = _fake_perf(tmp_path, ["<not counted>,,instructions,0,0.00,,", "3000,,cycles,1000,100.00,,"])
-    p = subprocess.run([sys.executable, str(BENCH / "instructions.py")], capture_output=True, text=True, env=env,
-                       check=False)
+    p = _instructions(env=env)
     assert p.returncode == 2
     assert p.stderr.strip().splitlines() == [
         "instructions: perf could not count instructions (<not counted>); see /proc/sys/kernel/perf_event_paranoid"]
@@ -92,7 +93,6 @@ def test_instructions_points_at_the_paranoia_setting_when_a_count_is_refused(tmp
 
 def test_instructions_says_when_perf_printed_no_count(tmp_path: Path) -> None:
     env = _fake_perf(tmp_path, ["5000,,instructions,1000,100.00,,"])
-    p = subprocess.run([sys.executable, str(BENCH / "instructions.py")], capture_output=True, text=True, env=env,
-                       check=False)
+    p = _instructions(env=env)
     assert p.returncode == 2
     assert p.stderr.strip().splitlines() == ["instructions: perf printed no count of cycles"]

@@ -147,6 +147,20 @@ def _lines(out: dict[str, Any]) -> list[str]:
     return lines
 
 
+def _startup_line(out: dict[str, Any]) -> str:
+    """The campaign's start-up apart from its steady rate, and a warning if it compiled kernels."""
+    first, steady = out.get("campaign_first_chunk_s"), out.get("campaign_steady_seeks_per_s")
+    line = "start-up: first chunk on disk after " + ("?" if first is None else f"{first:.2f} s")
+    if steady is not None:
+        line += f"; then {steady:.0f} seeks/s"
+        if out.get("campaign_steady_path_efficiency") is not None:
+            line += f" (the path's {out['campaign_steady_path_efficiency']:.3f} once started)"
+    if out.get("campaign_kernels_compiled"):
+        line += (f"; WARNING: {out['campaign_kernels_compiled']} kernel(s) compiled inside the campaign "
+                 "(numba's cache was cold or stale): its rate times the compiler")
+    return line
+
+
 def _campaign_lines(out: dict[str, Any]) -> list[str]:
     """The campaign stage's lines (:func:`vsme.campaign.bench.campaign_bench`), or that it did not run."""
     if "campaign_efficiency" not in out:
@@ -169,15 +183,7 @@ def _campaign_lines(out: dict[str, Any]) -> list[str]:
          f"                     {w['workers']} engines side by side {out['engines_side_by_side_seeks_per_s']:.0f} "
          f"seeks/s: the machine's scaling {out['engines_scaling']:.3f} x the campaign path's "
          f"{out['campaign_path_efficiency']:.3f}"),
-        ("                     start-up: first chunk on disk after "
-         + ("?" if out.get("campaign_first_chunk_s") is None else f"{out['campaign_first_chunk_s']:.2f} s")
-         + ("" if out.get("campaign_steady_seeks_per_s") is None else
-            f"; then {out['campaign_steady_seeks_per_s']:.0f} seeks/s"
-            + ("" if out.get("campaign_steady_path_efficiency") is None else
-               f" (the path's {out['campaign_steady_path_efficiency']:.3f} once started)"))
-         + ("" if not out.get("campaign_kernels_compiled") else
-            f"; WARNING: {out['campaign_kernels_compiled']} kernel(s) compiled inside the campaign "
-            "(numba's cache was cold or stale): its rate times the compiler")),
+        "                     " + _startup_line(out),
         f"                     peak RSS {peak(full):.0f} MB at {full['seeks']} seeks, {peak(quarter):.0f} MB at "
         f"{quarter['seeks']} ({out['campaign_rss_growth_mb']:+.1f} MB); verified: "
         f"{'yes' if out['campaign_verified'] else 'NO'}; removed: "
