@@ -470,3 +470,20 @@ def test_a_campaign_worker_simulates_the_drive_its_file_gave(name: str) -> None:
     assert drive.custom_plant is not None
     assert drive.vcm_gain == want.vcm_gain
     np.testing.assert_array_equal(drive.linear_model()[0], want.linear_model()[0])
+
+
+@pytest.mark.parametrize("name", [*DRIVES, "gpk"])  # a modal table, a transfer function, a state space
+def test_the_system_a_campaign_validates_is_the_one_a_worker_builds(name: str) -> None:
+    """A local campaign's workers run on the system ``prepare`` built from the file's
+    configuration (its keys given); a Dask worker builds its own from the campaign's JSON
+    (no key given). Both simulate the same rows, bit for bit."""
+    from vsme.campaign import worker
+
+    cfg = _cfg(name, population={"distance_max_tracks": 10.0, "direction": "random", "temperature": "mixed"})
+    text, ctx = worker.prepare(cfg)
+    fresh = worker.CampaignSystem.build(parse_config(json.loads(text), source="<campaign>", given={}))
+    assert fresh is not ctx
+    a, b = ctx.simulate(3, 0, 40), fresh.simulate(3, 0, 40)
+    assert list(a) == list(b)
+    for column in a:
+        np.testing.assert_array_equal(a[column], b[column], err_msg=column)

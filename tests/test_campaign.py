@@ -136,6 +136,26 @@ def test_same_table_for_two_workers_and_other_chunk_sizes(cfg, reference, tmp_pa
     assert r2.summary["off_track"] == reference[1].summary["off_track"]
 
 
+def test_a_local_campaign_designs_its_system_once(cfg, tmp_path, monkeypatch):
+    """``run_campaign`` builds the system to validate the configuration; its local workers
+    (threads of this process) run on that build instead of designing it again."""
+    from collections import OrderedDict
+
+    from vsme.campaign import worker
+
+    monkeypatch.setattr(worker, "_CACHE", OrderedDict())
+    built = []
+    build = worker.CampaignSystem.build.__func__
+
+    def counted(cls, c):
+        built.append(c)
+        return build(cls, c)
+
+    monkeypatch.setattr(worker.CampaignSystem, "build", classmethod(counted))
+    run_campaign(cfg, seeks=64, seed=SEED, out=tmp_path / "once", workers=2, chunk_size=16, progress=False)
+    assert len(built) == 1
+
+
 def test_interrupted_then_resumed_equals_uninterrupted(cfg, reference, tmp_path):
     _, _, ref = reference
     out = tmp_path / "int"

@@ -29,7 +29,6 @@ chunk files but no manifest, or with a manifest that does not check
 
 from __future__ import annotations
 
-import json
 import math
 import sys
 import time
@@ -61,7 +60,7 @@ from .backend import (
 from .lock import LOCK_FILE, CampaignLock
 from .manifest import MAX_CHUNK_SIZE, MAX_SEED, MAX_SEEKS, check_layout, load_manifest
 from .summary import write_summary
-from .worker import COLUMNS, CampaignSystem, ChunkTask, column_types, compute_chunk, config_data
+from .worker import COLUMNS, ChunkTask, column_types, compute_chunk, config_data, config_json, prepare
 
 __all__ = ["run_campaign", "CampaignResult", "read_table", "default_chunk_size", "DEFAULT_CHUNK_SIZE"]
 
@@ -265,7 +264,7 @@ def run_campaign(
     controller = check_controller(controller)
     identity = store.campaign_identity(data, seed, __version__, controller)
     # validate the configuration here, before any worker starts or any file is written
-    CampaignSystem.build(cfg).check_controller(controller)
+    prepare(cfg)[1].check_controller(controller)
     _precheck(out, resume)
     created = not out.exists()
     output_dir(out, "--out")
@@ -398,7 +397,7 @@ def _compute(bk: Backend, own: bool, todo: list[tuple[int, int]], data: dict[str
              on_chunk: Callable[[int, int], None] | None, manifest: dict[str, Any], t0: float,
              controller: str = "python") -> None:
     """Compute the missing chunks; the manifest lists exactly the chunks on disk, however it ends."""
-    cfg_json = json.dumps(data, sort_keys=True, separators=(",", ":"))
+    cfg_json = config_json(data)
     tasks = (ChunkTask(cfg_json, seed, a, b, __version__, controller=controller) for a, b in todo)
     session.update(bk.describe())
     bar = _progress(seeks, sum(b - a for a, b in done), progress)

@@ -289,9 +289,15 @@ def write_chunk(out: Path, start: int, stop: int, columns: dict[str, np.ndarray]
     path = chunk_path(out, start, stop)
     # no dictionary pages: the columns are floats that rarely repeat, and without them the
     # writer takes half the time and makes smaller files (the content, and so its checksum,
-    # does not depend on the encoding or the codec: :data:`CHUNK_COMPRESSION`)
-    atomic_write(path, lambda fh: pq.write_table(table, fh, compression=CHUNK_COMPRESSION, use_dictionary=False),
-                 "--out")
+    # does not depend on the encoding or the codec: :data:`CHUNK_COMPRESSION`). The file is
+    # encoded in memory and handed to the file in one write (Parquet's many small writes
+    # through a Python file object cost about 5 % more of the campaign's main thread)
+    def write(fh: Any) -> None:
+        sink = pa.BufferOutputStream()
+        pq.write_table(table, sink, compression=CHUNK_COMPRESSION, use_dictionary=False)
+        fh.write(memoryview(sink.getvalue()))
+
+    atomic_write(path, write, "--out")
     return path, digest
 
 

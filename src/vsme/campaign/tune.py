@@ -43,7 +43,6 @@ Method, and why
 
 from __future__ import annotations
 
-import json
 import math
 import time
 from collections.abc import Callable, Sequence
@@ -63,7 +62,7 @@ from ..config.loader import Config
 from ..stats import clopper_pearson, paired_worse_pvalue
 from .backend import DEFAULT_SCHEDULER_TIMEOUT, Backend, make_backend
 from .store import atomic_write_bytes, atomic_write_json
-from .worker import CampaignSystem, ChunkTask, compute_chunk, config_data
+from .worker import ChunkTask, compute_chunk, prepare
 
 __all__ = ["Candidate", "latin_candidates", "successive_halving", "Halving", "DriveObjective", "tune", "TuneResult",
            "render_report", "population_cells", "VALIDATION_OFFSET", "MAX_TUNE_BUDGET"]
@@ -304,8 +303,7 @@ class DriveObjective:
         for i, c in enumerate(candidates):
             for j, cell in enumerate(self.cells):
                 cc = cfg.with_overrides(**c.overrides()).with_overrides(population=cell)
-                CampaignSystem.build(cc)  # validate here, not in a worker
-                self._json[(i, j)] = json.dumps(config_data(cc), sort_keys=True, separators=(",", ":"))
+                self._json[(i, j)] = prepare(cc)[0]  # validated here, not in a worker
 
     def __call__(self, cands: Sequence[int], start: int, stop: int) -> dict[int, Outcome]:
         """Outcomes of the candidates ``cands`` on seek ids ``start .. stop - 1`` of every

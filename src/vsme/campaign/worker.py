@@ -27,14 +27,19 @@ from ..simulate.seeks import simulate_seeks
 from ..simulate.status import STATUS_DTYPE
 from ..simulate.system import SeekSystem
 
-__all__ = ["ChunkTask", "CampaignSystem", "compute_chunk", "config_data", "column_types", "COLUMNS",
-           "kernels_concurrent", "THREAD_SAFE_LAYERS"]
+__all__ = ["ChunkTask", "CampaignSystem", "compute_chunk", "config_data", "config_json", "prepare", "column_types",
+           "COLUMNS", "kernels_concurrent", "THREAD_SAFE_LAYERS"]
 
 
 def config_data(cfg: Config) -> dict[str, dict[str, Any]]:
     """Every set value of a validated config (``None`` = absent optional key dropped),
     such that ``parse_config(config_data(cfg))`` gives the same values anywhere."""
     return {s: {k: v for k, v in sec.items() if v is not None} for s, sec in cfg.as_dict().items()}
+
+
+def config_json(data: dict[str, dict[str, Any]]) -> str:
+    """The canonical JSON of :func:`config_data` that a :class:`ChunkTask` carries."""
+    return json.dumps(data, sort_keys=True, separators=(",", ":"))
 
 
 def column_types() -> dict[str, str]:
@@ -174,6 +179,25 @@ def _context(config_json: str) -> CampaignSystem:
         else:
             _CACHE.move_to_end(config_json)
         return ctx
+
+
+def prepare(cfg: Config) -> tuple[str, CampaignSystem]:
+    """Validate ``cfg`` for campaign tasks where they are made: the tasks' ``config_json``
+    and the system built (raises :class:`~vsme.ConfigError` naming the key).
+
+    The system is remembered by this process, so a local backend's workers (its threads)
+    run the tasks on it instead of building it again. It is the one they would build: a
+    configuration parsed back from its JSON with no key marked given holds the same values,
+    and which keys are given decides only refusals, made here.
+    """
+    text = config_json(config_data(cfg))
+    ctx = CampaignSystem.build(cfg)
+    with _CACHE_LOCK:
+        _CACHE[text] = ctx
+        _CACHE.move_to_end(text)
+        while len(_CACHE) > _CACHE_SIZE:
+            _CACHE.popitem(last=False)
+    return text, ctx
 
 
 def compute_chunk(task: ChunkTask) -> tuple[ChunkTask, dict[str, np.ndarray]]:
