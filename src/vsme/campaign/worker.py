@@ -4,7 +4,9 @@
 pure function of its :class:`ChunkTask` (configuration, seed, id range), so a
 chunk's rows do not depend on who computes it. Each process caches the design,
 drive and population of the last configurations it saw (designing is cheap but
-not free, and a tuning run asks for the same few configurations many times).
+not free, and a tuning run asks for the same few configurations many times); where the
+tasks are made, :func:`prepare` validates a configuration and leaves its build in
+that cache, so a local backend's workers do not design it again.
 """
 
 from __future__ import annotations
@@ -173,12 +175,16 @@ def _context(config_json: str) -> CampaignSystem:
             # tune build it first): none counts as given, so a key at its preset value is not taken
             # for one that contradicts the plant form (given-ness only decides such refusals)
             ctx = CampaignSystem.build(parse_config(json.loads(config_json), source="<campaign>", given={}))
-            _CACHE[config_json] = ctx
-            while len(_CACHE) > _CACHE_SIZE:
-                _CACHE.popitem(last=False)
-        else:
-            _CACHE.move_to_end(config_json)
+        _remember(config_json, ctx)
         return ctx
+
+
+def _remember(text: str, ctx: CampaignSystem) -> None:
+    """Keep ``ctx`` as the most recent entry of the cache (the caller holds ``_CACHE_LOCK``)."""
+    _CACHE[text] = ctx
+    _CACHE.move_to_end(text)
+    while len(_CACHE) > _CACHE_SIZE:
+        _CACHE.popitem(last=False)
 
 
 def prepare(cfg: Config) -> tuple[str, CampaignSystem]:
@@ -193,10 +199,7 @@ def prepare(cfg: Config) -> tuple[str, CampaignSystem]:
     text = config_json(config_data(cfg))
     ctx = CampaignSystem.build(cfg)
     with _CACHE_LOCK:
-        _CACHE[text] = ctx
-        _CACHE.move_to_end(text)
-        while len(_CACHE) > _CACHE_SIZE:
-            _CACHE.popitem(last=False)
+        _remember(text, ctx)
     return text, ctx
 
 
