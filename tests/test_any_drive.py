@@ -476,14 +476,18 @@ def test_a_campaign_worker_simulates_the_drive_its_file_gave(name: str) -> None:
 def test_the_system_a_campaign_validates_is_the_one_a_worker_builds(name: str) -> None:
     """A local campaign's workers run on the system ``prepare`` built from the file's
     configuration (its keys given); a Dask worker builds its own from the campaign's JSON
-    (no key given). Both simulate the same rows, bit for bit."""
+    (no key given). Both simulate the same rows, bit for bit, across VCM gains 0.7 to 1.3
+    and on two seeds."""
     from vsme.campaign import worker
 
-    cfg = _cfg(name, population={"distance_max_tracks": 10.0, "direction": "random", "temperature": "mixed"})
+    cfg = _cfg(name, population={"distance_max_tracks": 10.0, "direction": "random", "temperature": "mixed",
+                                 "gain_factor": [0.7, 1.3]})
     text, ctx = worker.prepare(cfg)
     fresh = worker.CampaignSystem.build(parse_config(json.loads(text), source="<campaign>", given={}))
     assert fresh is not ctx
-    a, b = ctx.simulate(3, 0, 40), fresh.simulate(3, 0, 40)
-    assert list(a) == list(b)
-    for column in a:
-        np.testing.assert_array_equal(a[column], b[column], err_msg=column)
+    for seed in (3, 11):
+        a, b = ctx.simulate(seed, 0, 40), fresh.simulate(seed, 0, 40)
+        assert list(a) == list(b)
+        assert a["gain_factor"].min() < 0.8 and a["gain_factor"].max() > 1.2  # the gains spread as asked
+        for column in a:
+            np.testing.assert_array_equal(a[column], b[column], err_msg=f"{column}, seed {seed}")

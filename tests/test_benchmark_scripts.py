@@ -96,3 +96,26 @@ def test_instructions_says_when_perf_printed_no_count(tmp_path: Path) -> None:
     p = _instructions(env=env)
     assert p.returncode == 2
     assert p.stderr.strip().splitlines() == ["instructions: perf printed no count of cycles"]
+
+
+def _campaign_ab(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, str(BENCH / "campaign_ab.py"), *args], capture_output=True, text=True,
+                          check=False)
+
+
+@pytest.mark.parametrize(("args", "line"), [
+    (["--seeks", "999"], "campaign_ab: --seeks must be at least 1000, got 999"),
+    (["--rounds", "0"], "campaign_ab: --rounds must be at least 1, got 0"),
+])
+def test_campaign_ab_refuses_a_bad_count_naming_the_option(args: list[str], line: str) -> None:
+    root = str(BENCH.parent)
+    p = _campaign_ab(root, root, *args)
+    assert p.returncode == 2
+    assert p.stderr.strip().splitlines() == [line]
+
+
+def test_campaign_ab_refuses_a_directory_that_is_not_a_source_tree(tmp_path: Path) -> None:
+    p = _campaign_ab(str(tmp_path), str(BENCH.parent))
+    assert p.returncode == 2
+    assert p.stderr.strip().splitlines() == [
+        f"campaign_ab: first: {tmp_path} is not a vsme source tree (no src/vsme/__init__.py)"]
