@@ -15,6 +15,7 @@ from vsme.campaign.backend import LocalThreads, make_backend
 from vsme.campaign.bench import (
     BENCH_POPULATION,
     EFFICIENCY_TARGET,
+    LOAD_SEEKS,
     MAX_CAMPAIGN_SEEKS,
     MIN_CAMPAIGN_SEEKS,
     bench_config,
@@ -110,6 +111,34 @@ def test_the_start_up_is_reported_apart_from_the_steady_path(staged):
     assert f"first chunk on disk after {out['campaign_first_chunk_s']:.2f} s" in text and "WARNING" not in text
     warned = "\n".join(_lines_of(dict(out, campaign_kernels_compiled=3)))
     assert "WARNING: 3 kernel(s) compiled inside the campaign" in warned
+
+
+def test_the_engine_load_is_measured_in_fresh_processes_and_set_against_the_window(staged):
+    _, out, _ = staged
+    loads = out["campaign_engine_loads"]
+    assert len(loads) == 1  # repeats=1: one fresh process
+    for ld in loads:
+        assert ld["seeks"] == LOAD_SEEKS and ld["kernels_compiled"] == 0  # loaded from the cache the bench filled
+        assert ld["load_s"] == pytest.approx(ld["first_s"] - ld["warm_s"])
+        # a fresh process's first call does numba's set-up: far more than the warm call's work
+        assert ld["first_s"] > ld["warm_s"] > 0.0
+    assert out["campaign_engine_load_s"] == min(ld["load_s"] for ld in loads)
+    full = out["campaign_runs"]["full"]
+    assert out["campaign_engine_load_share"] == pytest.approx(out["campaign_engine_load_s"] / full["compute_s"])
+    text = "\n".join(_lines_of(out))
+    assert (f"the engine's one-time load in a fresh process {out['campaign_engine_load_s']:.2f} s, "
+            f"{100 * out['campaign_engine_load_share']:.1f} % of the campaign's window") in text
+    # a result without the figure (an older JSON) still prints its start-up line
+    old = {k: v for k, v in out.items() if not k.startswith("campaign_engine_load")}
+    assert "one-time load" not in "\n".join(_lines_of(old))
+
+
+def test_a_failing_child_is_one_error_naming_it():
+    from vsme import SimulationError
+    from vsme.campaign import bench
+
+    with pytest.raises(SimulationError, match=r"^the bench's campaign of many seeks failed \(ValueError: .*many"):
+        bench._run_in_child(["many", "2", "unused"], "campaign of many seeks")
 
 
 def _lines_of(out):

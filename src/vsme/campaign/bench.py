@@ -36,7 +36,11 @@ reference and ``[seek] post_seek_s`` as every campaign's seeks are. What is meas
   (what the path costs once started; ``None`` with fewer than ``workers + 1`` chunks);
   ``campaign_kernels_compiled``, the kernel signatures the campaigns compiled instead of
   loading from numba's cache (:func:`kernels_compiled`; not 0 means the timed window
-  held the compiler);
+  held the compiler); ``campaign_engine_load_s``, the engine's one-time load in a fresh
+  process (:func:`engine_load_child`: numba's set-up and the kernels from its cache, best
+  of the repeats, each in its own process; every load is in ``campaign_engine_loads``),
+  and ``campaign_engine_load_share``, that over the campaign's timed window (the
+  campaign's first kernel call pays it once, its other workers waiting on numba's lock);
 * memory: the same campaign at a quarter of the seeks first, each in its own process,
   so each peak is its own: the peak resident set of the campaign's process (its local
   workers are its threads; ``VmHWM`` where ``/proc`` has it) and of the largest process
@@ -65,8 +69,9 @@ from .._errors import ParameterError, SimulationError
 from .._validate import as_int
 
 __all__ = ["campaign_bench", "remove_campaign", "bench_config", "check_campaign_seeks", "run_child", "kernels_compiled",
+           "engine_load_child",
            "BENCH_POPULATION", "DEFAULT_CAMPAIGN_SEEKS", "MIN_CAMPAIGN_SEEKS", "MAX_CAMPAIGN_SEEKS",
-           "CAMPAIGN_WORKERS", "EFFICIENCY_TARGET", "ENGINE_SEEKS"]
+           "CAMPAIGN_WORKERS", "EFFICIENCY_TARGET", "ENGINE_SEEKS", "LOAD_SEEKS"]
 
 #: The bench's seek as a ``[population]``: 8 tracks forward at the normal temperature.
 BENCH_POPULATION: dict[str, Any] = {"distance_min_tracks": 8.0, "distance_max_tracks": 8.0, "direction": "forward",
@@ -83,6 +88,8 @@ CAMPAIGN_WORKERS = 2
 EFFICIENCY_TARGET = 0.85
 #: Seeks of the engine's own timing.
 ENGINE_SEEKS = 20_000
+#: Seeks of each call that times the engine's one-time load (:func:`engine_load_child`).
+LOAD_SEEKS = 64
 _SEED = 1
 
 
@@ -178,20 +185,52 @@ def run_child(seeks: int, workers: int, out: str) -> dict[str, Any]:
     }
 
 
+def engine_load_child(seeks: int = LOAD_SEEKS) -> dict[str, Any]:
+    """The engine's one-time load in this (fresh) process, as a campaign worker meets it.
+
+    The bench's system is built first (as :func:`~vsme.campaign.runner.run_campaign`
+    builds it before its timed window); then the worker's own call
+    (:meth:`~vsme.campaign.worker.CampaignSystem.simulate`, one numba thread) runs the
+    campaign's first ``seeks`` seeks twice. The first call pays numba's set-up in the
+    process (its lazy imports and registries) and the kernels' loading from its cache;
+    ``load_s`` is that call's wall time less the second's.
+    """
+    import numba
+
+    from .worker import CampaignSystem
+
+    ctx = CampaignSystem.build(bench_config())
+    numba.set_num_threads(1)
+    walls = []
+    for _ in range(2):
+        t0 = time.perf_counter()
+        ctx.simulate(_SEED, 0, seeks)
+        walls.append(time.perf_counter() - t0)
+    return {"seeks": seeks, "first_s": walls[0], "warm_s": walls[1], "load_s": walls[0] - walls[1],
+            "kernels_compiled": kernels_compiled()}
+
+
 def _child_main(argv: list[str]) -> int:
-    """``python -c`` entry of :func:`run_child`: ``SEEKS WORKERS OUT``; prints one JSON object."""
-    seeks, workers, out = int(argv[0]), int(argv[1]), argv[2]
-    sys.stdout.write(json.dumps(run_child(seeks, workers, out)) + "\n")
+    """``python -c`` entry of the bench's children; prints one JSON object. ``SEEKS WORKERS
+    OUT``: :func:`run_child`; ``load``: :func:`engine_load_child`."""
+    if argv[:1] == ["load"]:
+        res = engine_load_child()
+    else:
+        seeks, workers, out = int(argv[0]), int(argv[1]), argv[2]
+        res = run_child(seeks, workers, out)
+    sys.stdout.write(json.dumps(res) + "\n")
     return 0
 
 
-def _run_in_child(seeks: int, workers: int, out: Path) -> dict[str, Any]:
+def _run_in_child(args: list[str], what: str) -> dict[str, Any]:
+    """:func:`_child_main` with ``args`` in a fresh Python process on the lane engine;
+    ``what`` names it in the error of a child that fails."""
     code = "import sys; from vsme.campaign.bench import _child_main; raise SystemExit(_child_main(sys.argv[1:]))"
-    p = subprocess.run([sys.executable, "-c", code, str(seeks), str(workers), str(out)], capture_output=True,
+    p = subprocess.run([sys.executable, "-c", code, *args], capture_output=True,
                        text=True, env=dict(os.environ, VSME_ENGINE="lanes"), check=False)
     if p.returncode != 0:
         last = (p.stderr.strip().splitlines() or ["no message"])[-1]
-        raise SimulationError(f"the bench's campaign of {seeks} seeks failed ({last})")
+        raise SimulationError(f"the bench's {what} failed ({last})")
     out_json: dict[str, Any] = json.loads(p.stdout.strip().splitlines()[-1])
     return out_json
 
@@ -331,7 +370,7 @@ def campaign_bench(seeks: int = DEFAULT_CAMPAIGN_SEEKS, workers: int = CAMPAIGN_
         for label, n in (("quarter", seeks // 4), ("full", seeks)):
             out = tmp / f"campaign-{n}"
             progress(f"campaign stage: {n} seeks on {workers} workers, chunks on disk")
-            run = _run_in_child(n, workers, out)
+            run = _run_in_child([str(n), str(workers), str(out)], f"campaign of {n} seeks")
             progress(f"campaign stage: verifying the campaign of {n} seeks, then removing it")
             v = verify_campaign(out)
             run["verified"] = v.ok
@@ -343,6 +382,8 @@ def campaign_bench(seeks: int = DEFAULT_CAMPAIGN_SEEKS, workers: int = CAMPAIGN_
             tmp.rmdir()
         except OSError:
             left.append(".")
+    progress(f"campaign stage: the engine's one-time load in a fresh process, {repeats} time(s)")
+    loads = [_run_in_child(["load"], "engine's load") for _ in range(repeats)]
     progress("campaign stage: the engine again")
     timings += [_engine_rate(ctx, n_eng) for _ in range(repeats)]
     pairs += [_engines_side_by_side(ctx, n_eng, workers) for _ in range(repeats)]
@@ -354,6 +395,7 @@ def campaign_bench(seeks: int = DEFAULT_CAMPAIGN_SEEKS, workers: int = CAMPAIGN_
         return float(max(run["peak_rss_parent_mb"], run["peak_rss_worker_mb"] or 0.0))
 
     rate = full["seeks_per_s"]
+    load = min(float(r["load_s"]) for r in loads)
     eff = rate / (workers * (1.0 / eng_wall))
     side = None if any(w is None for w in pairs) else workers * n_eng / min(w for w in pairs if w is not None)
     return {
@@ -382,6 +424,11 @@ def campaign_bench(seeks: int = DEFAULT_CAMPAIGN_SEEKS, workers: int = CAMPAIGN_
         "campaign_steady_path_efficiency": (None if side is None or full["steady_seeks_per_s"] is None
                                             else full["steady_seeks_per_s"] / side),
         "campaign_kernels_compiled": int(full["kernels_compiled"] + quarter["kernels_compiled"]),
+        # the engine's one-time load in a fresh process (best of the repeats), and the share of
+        # the campaign's timed window it is: the workers wait for it together (numba's lock)
+        "campaign_engine_load_s": load,
+        "campaign_engine_load_share": load / float(full["compute_s"]),
+        "campaign_engine_loads": loads,
         "campaign_peak_rss_mb": peak(full),
         "campaign_rss_growth_mb": peak(full) - peak(quarter),
         "campaign_runs": runs,

@@ -151,6 +151,9 @@ def _startup_line(out: dict[str, Any]) -> str:
     """The campaign's start-up apart from its steady rate, and a warning if it compiled kernels."""
     first, steady = out.get("campaign_first_chunk_s"), out.get("campaign_steady_seeks_per_s")
     line = "start-up: first chunk on disk after " + ("?" if first is None else f"{first:.2f} s")
+    if out.get("campaign_engine_load_s") is not None:
+        line += (f" (the engine's one-time load in a fresh process {out['campaign_engine_load_s']:.2f} s, "
+                 f"{100 * out['campaign_engine_load_share']:.1f} % of the campaign's window)")
     if steady is not None:
         line += f"; then {steady:.0f} seeks/s"
         if out.get("campaign_steady_path_efficiency") is not None:
