@@ -123,11 +123,15 @@ def test_the_engine_load_is_measured_in_fresh_processes_and_set_against_the_wind
         # a fresh process's first call does numba's set-up: far more than the warm call's work
         assert ld["first_s"] > ld["warm_s"] > 0.0
     assert out["campaign_engine_load_s"] == min(ld["load_s"] for ld in loads)
+    assert out["campaign_engine_load_kernels_compiled"] == 0
     full = out["campaign_runs"]["full"]
     assert out["campaign_engine_load_share"] == pytest.approx(out["campaign_engine_load_s"] / full["compute_s"])
     text = "\n".join(_lines_of(out))
     assert (f"the engine's one-time load in a fresh process {out['campaign_engine_load_s']:.2f} s, "
             f"{100 * out['campaign_engine_load_share']:.1f} % of the campaign's window") in text
+    assert "WARNING" not in text
+    warned = "\n".join(_lines_of(dict(out, campaign_engine_load_kernels_compiled=2)))
+    assert "WARNING: the load's processes compiled 2 kernel(s): the load times the compiler" in warned
     # a result without the figure (an older JSON) still prints its start-up line
     old = {k: v for k, v in out.items() if not k.startswith("campaign_engine_load")}
     assert "one-time load" not in "\n".join(_lines_of(old))

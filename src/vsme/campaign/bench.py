@@ -41,6 +41,8 @@ reference and ``[seek] post_seek_s`` as every campaign's seeks are. What is meas
   of the repeats, each in its own process; every load is in ``campaign_engine_loads``),
   and ``campaign_engine_load_share``, that over the campaign's timed window (the
   campaign's first kernel call pays it once, its other workers waiting on numba's lock);
+  ``campaign_engine_load_kernels_compiled``, the kernels those processes compiled (not 0:
+  the load timed the compiler);
 * memory: the same campaign at a quarter of the seeks first, each in its own process,
   so each peak is its own: the peak resident set of the campaign's process (its local
   workers are its threads; ``VmHWM`` where ``/proc`` has it) and of the largest process
@@ -429,6 +431,7 @@ def campaign_bench(seeks: int = DEFAULT_CAMPAIGN_SEEKS, workers: int = CAMPAIGN_
         "campaign_engine_load_s": load,
         "campaign_engine_load_share": load / float(full["compute_s"]),
         "campaign_engine_loads": loads,
+        "campaign_engine_load_kernels_compiled": int(sum(int(r["kernels_compiled"]) for r in loads)),
         "campaign_peak_rss_mb": peak(full),
         "campaign_rss_growth_mb": peak(full) - peak(quarter),
         "campaign_runs": runs,

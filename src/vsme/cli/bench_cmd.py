@@ -161,6 +161,9 @@ def _startup_line(out: dict[str, Any]) -> str:
     if out.get("campaign_kernels_compiled"):
         line += (f"; WARNING: {out['campaign_kernels_compiled']} kernel(s) compiled inside the campaign "
                  "(numba's cache was cold or stale): its rate times the compiler")
+    if out.get("campaign_engine_load_kernels_compiled"):
+        line += (f"; WARNING: the load's processes compiled {out['campaign_engine_load_kernels_compiled']} "
+                 "kernel(s): the load times the compiler")
     return line
 
 
