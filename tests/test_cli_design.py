@@ -360,6 +360,20 @@ def test_usage_error_one_line() -> None:
     assert len(p.stderr.splitlines()) == 1 and "--jsonn" in p.stderr and "Traceback" not in p.stderr
 
 
+def test_a_long_error_keeps_its_short_quoted_names_and_cuts_only_a_long_value() -> None:
+    from vsme.cli.main import _one_line
+
+    # an error naming a directory, many failing chunks, and a file (three short quoted names):
+    # the quotes of two names never pair up across the text between them
+    text = ("--verify: 'V1': 3 of 4 chunks fail verification: "
+            + "".join(f"chunk-{k}.parquet: corrupt (its content changed); " for k in range(3))
+            + "also in the directory: 1 file(s) vsme did not write ('notes.txt'), left alone")
+    assert len(text) > 200 and _one_line(text) == text
+    long = "x" * 300  # a value argparse echoes whole is cut in its middle
+    line = _one_line(f"argument --seeks: invalid int value: '{long}'")
+    assert line == f"argument --seeks: invalid int value: '{'x' * 97}...{'x' * 97}' (300 characters)"
+
+
 def test_model_delay_key_adds_the_lag_state(tmp_path: Path) -> None:
     """``[estimator] model_delay``: Table 1's 20 us delay is below Tm = 22.2 us, so the
     fractional-delay ZOH (Franklin, Powell & Workman, Sec. 4.3.4) adds one lag state

@@ -474,3 +474,124 @@ def test_temporaries_of_a_kill_are_named_by_verify_and_removed_by_resume_and_not
     assert (out / "README.txt").exists() and (out / store.CHUNK_DIR / "extra.parquet").exists()
     rc, _, text = _cli(["campaign", "--verify", str(out)], capsys)
     assert rc == 0 and "temporary" not in text and "README.txt" in text
+
+
+# ------------------------------------------------------------------ look-alikes are never vsme's
+def _grow(conf: Path, out: Path, seeks: int) -> list[str]:
+    return ["campaign", str(conf), "--seeks", str(seeks), "--seed", str(SEED), "--out", str(out), "--workers", "1",
+            "--resume", "--quiet"]
+
+
+@pytest.mark.parametrize("what", ["notes", "another campaign's chunk", "directory"])
+def test_a_growing_campaign_removes_its_superseded_chunk_only_when_proven_its_own(conf, tmp_path, capsys, what):
+    # a campaign of 250 seeks in chunks of 100 ends with the chunk 200-250; grown to 300 seeks, its chunk
+    # 200-300 supersedes that one, which is removed only when it verifies against the manifest
+    out = tmp_path / "c"
+    base = ["campaign", str(conf), "--seeks", "250", "--seed", str(SEED), "--out", str(out), "--workers", "1",
+            "--chunk-size", str(CHUNK), "--quiet"]
+    assert _cli(base, capsys)[0] == 0
+    old = out / store.CHUNK_DIR / "chunk-000000000200-000000000250.parquet"
+    proven = _copy(out, tmp_path / "proven")
+    rc, err, _ = _cli(_grow(conf, proven, 300), capsys)
+    assert rc == 0 and any("removed chunk-000000000200-000000000250.parquet: the campaign grew from 250 to 300" in e
+                           for e in err), err
+    assert not (proven / old.relative_to(out)).exists()
+    if what == "notes":
+        old.write_text("my precious notes")
+    elif what == "directory":
+        old.unlink()
+        old.mkdir()
+        (old / "keep.txt").write_text("mine")
+    else:  # the same range of another campaign (another seed): valid Parquet, not this campaign's chunk
+        other = tmp_path / "other"
+        assert _cli(["campaign", str(conf), "--seeks", "250", "--seed", "99", "--out", str(other), "--workers", "1",
+                     "--chunk-size", str(CHUNK), "--quiet"], capsys)[0] == 0
+        old.write_bytes((other / old.relative_to(out)).read_bytes())
+    before = old.read_text() if what == "notes" else None
+    rc, err, _ = _cli(_grow(conf, out, 300), capsys)
+    assert rc == 0, err
+    assert any("left chunk-000000000200-000000000250.parquet alone" in e and "not proven the campaign's own" in e
+               for e in err), err
+    assert old.exists()
+    if what == "notes":
+        assert old.read_text() == before
+    if what == "directory":
+        assert (old / "keep.txt").read_text() == "mine"
+    assert read_table(out).equals(read_table(proven))  # the grown campaign is complete and the same
+
+
+def test_a_lock_file_vsme_did_not_write_is_refused_and_left_as_it_is(reference, conf, tmp_path, capsys):
+    precious = tmp_path / "precious.txt"
+    precious.write_text("data outside the campaign")
+    linked = _copy(reference[0], tmp_path / "linked")
+    (linked / "campaign.lock").unlink()
+    (linked / "campaign.lock").symlink_to(precious)
+    rc, err, _ = _cli(_resume(conf, linked), capsys)
+    assert rc == 2 and len(err) == 1 and "--out" in err[0] and "symbolic link" in err[0], err
+    assert precious.read_text() == "data outside the campaign"
+    fresh = tmp_path / "fresh"
+    fresh.mkdir()
+    (fresh / "campaign.lock").write_text("my notes")
+    argv = ["campaign", str(conf), "--seeks", "20", "--seed", "8", "--out", str(fresh), "--workers", "1", "--quiet"]
+    rc, err, _ = _cli(argv, capsys)
+    assert rc == 2 and len(err) == 1 and "--out" in err[0] and "not a lock vsme wrote" in err[0], err
+    assert sorted(p.name for p in fresh.iterdir()) == ["campaign.lock"]
+    assert (fresh / "campaign.lock").read_text() == "my notes"
+
+
+def test_names_that_only_look_like_temporaries_are_not_vsmes(reference, conf, tmp_path, capsys):
+    fresh = tmp_path / "fresh"
+    fresh.mkdir()
+    (fresh / ".thesis.draft001.tmp").write_text("user data")
+    argv = ["campaign", str(conf), "--seeks", "20", "--seed", "8", "--out", str(fresh), "--workers", "1", "--quiet"]
+    rc, err, _ = _cli(argv, capsys)
+    assert rc == 2 and len(err) == 1 and "is not empty and holds no campaign" in err[0], err
+    assert (fresh / ".thesis.draft001.tmp").read_text() == "user data"
+    out = _copy(reference[0], tmp_path / "c")
+    theirs = {out / ".mydata.12345678.tmp": "a", out / store.CHUNK_DIR / ".results.abcdefgh.tmp": "b",
+              out / ".write-test-zzzzzzzz": "c", out / ".figures-photos01" / "summary_holiday.png": "d"}
+    (out / ".figures-photos01").mkdir()
+    for p, text in theirs.items():
+        p.write_text(text)
+    ours = [out / ".manifest.json.a1b2c3d4.tmp", out / store.CHUNK_DIR / ".chunk-000000000000-000000000100.parquet"
+            ".zz99xx00.tmp", out / ".write-test-q1w2e3r4"]
+    for p in ours:
+        p.write_bytes(b"" if "write-test" in p.name else b"half")
+    rc, err, _ = _cli(_resume(conf, out), capsys)
+    assert rc == 0 and any("removed 3 temporary" in e for e in err), err
+    assert not any(p.exists() for p in ours)
+    assert all(p.read_text() == text for p, text in theirs.items())
+
+
+def test_compare_never_replaces_or_removes_a_figure_it_did_not_draw(reference, tmp_path, capsys):
+    from vsme.report._style import drawn_by_vsme
+
+    a, b = reference[0], _copy(reference[0], tmp_path / "b")
+    out = tmp_path / "cmp"
+    out.mkdir()
+    (out / "compare_offtrack_distance.png").write_text("my own figure")
+    (out / "other.txt").write_text("keep")
+    rc, err, _ = _cli(["compare", str(a), str(b), "--by", "gain", "--out", str(out)], capsys)
+    assert rc == 2 and len(err) == 1 and "--out" in err[0] and "is not a figure vsme drew" in err[0], err
+    assert sorted(p.name for p in out.iterdir()) == ["compare_offtrack_distance.png", "other.txt"]
+    assert (out / "compare_offtrack_distance.png").read_text() == "my own figure"
+    (out / "compare_offtrack_distance.png").unlink()
+    assert _cli(["compare", str(a), str(b), "--out", str(out)], capsys)[0] == 0
+    drawn = json.loads((out / "compare.json").read_text())["figures"]
+    assert drawn and all(drawn_by_vsme(out / f["file"]) for f in drawn)
+    # its own figures it replaces, and removes one the next page does not draw
+    names = {f["file"] for f in drawn}
+    assert _cli(["compare", str(a), str(b), "--by", "gain", "--out", str(out)], capsys)[0] == 0
+    again = {f["file"] for f in json.loads((out / "compare.json").read_text())["figures"]}
+    assert {p.name for p in out.glob("*.png")} == again and (out / "other.txt").read_text() == "keep"
+    assert names  # (the first page drew at least one figure)
+
+
+def test_an_oversized_manifest_is_named_once_by_the_option_that_read_it(reference, tmp_path, capsys):
+    out = _copy(reference[0], tmp_path / "c")
+    with open(out / store.MANIFEST, "r+b") as fh:
+        fh.truncate(store.MAX_MANIFEST_BYTES + 1)  # sparse: no disk used
+    for argv, name in ((["campaign", "--verify", str(out)], "--verify"), (["compare", str(out), str(out)], "DIR_A")):
+        rc, err, _ = _cli(argv, capsys)
+        assert rc == 2 and len(err) == 1 and name in err[0] and "is larger than" in err[0], err
+        assert "--out" not in err[0] and "not a readable campaign manifest" not in err[0], err

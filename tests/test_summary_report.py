@@ -101,6 +101,23 @@ def test_no_conditions_or_failures_figure_when_there_is_nothing_to_show(tmp_path
     assert "No seek failed." in (out / "summary.html").read_text()
 
 
+def test_figure_names_are_the_ones_the_store_proves_its_own():
+    from vsme.campaign.compare import FIGURES as COMPARE_FIGURES
+
+    assert set(FIGURES.values()) | set(COMPARE_FIGURES.values()) == store.FIGURE_FILES
+
+
+def test_a_settle_cdf_of_seeks_that_never_settled_says_so_without_a_warning(tmp_path, recwarn):
+    from vsme.report._style import drawn_by_vsme, png_text
+    from vsme.report.campaign_figures import fig_settle_cdf
+
+    never = [{"label": "all seeks", "values": [np.inf], "counts": [300], "bold": True, "quantiles": {"p50": None}},
+             {"label": "1000 - 10000 tracks", "values": [np.inf], "counts": [41]}]
+    fig_settle_cdf(never, tmp_path / "cdf.png", title="none settled")
+    assert not [w for w in recwarn if "legend" in str(w.message)], [str(w.message) for w in recwarn]
+    assert drawn_by_vsme(tmp_path / "cdf.png") and png_text(tmp_path / "cdf.png")["Source"] == "vsme"
+
+
 def test_summary_streams_in_batches(camp):
     out, s, t = camp
     c = open_campaign(out)

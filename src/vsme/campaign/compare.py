@@ -488,7 +488,7 @@ def write_comparison(cmp: Comparison, out: str | Path) -> dict[str, Any]:
     from .pages import compare_document
 
     o = output_dir(out, "--out")
-    figs = store.publish_figures(o, lambda d: _draw(cmp, d), FIGURES.values())
+    figs = store.publish_figures(o, lambda d: _draw(cmp, d), FIGURES.values(), "compare.json")
     res = {**cmp.result, "figures": figs}
     store.atomic_write_json(o / "compare.json", res)
     store.atomic_write_bytes(o / "compare.html", compare_document(res).html().encode())

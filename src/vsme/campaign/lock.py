@@ -26,6 +26,7 @@ import fcntl
 import json
 import os
 import socket
+import stat
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
@@ -50,6 +51,29 @@ def _read_record(fd: int) -> dict[str, Any] | None:
     except (OSError, UnicodeDecodeError, ValueError):
         return {"pid": "?", "host": "?"}  # unreadable: an owner of unknown identity
     return rec if isinstance(rec, dict) else {"pid": "?", "host": "?"}
+
+
+#: The keys of the record a lock holds while its campaign runs.
+_RECORD_KEYS = frozenset({"pid", "host", "command", "started"})
+
+
+def _not_ours(fd: int) -> str:
+    """Why the open file ``fd`` is not a lock file vsme wrote (``''`` if it is one: a
+    regular file, empty (released) or holding one owner's record)."""
+    st = os.fstat(fd)
+    if not stat.S_ISREG(st.st_mode):
+        return "is not a regular file"
+    if st.st_size == 0:
+        return ""
+    if st.st_size > 4096:
+        return f"holds {st.st_size} bytes"
+    try:
+        rec = json.loads(os.pread(fd, 4096, 0).decode("utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError):
+        return "holds something other than a lock record"
+    if not isinstance(rec, dict) or set(rec) != _RECORD_KEYS:
+        return "holds something other than a lock record"
+    return ""
 
 
 def _describe(rec: dict[str, Any] | None) -> str:
@@ -120,10 +144,20 @@ class CampaignLock:
         """Take the lock or raise ``ConfigError`` naming the owner (never waits)."""
         for _ in range(8):
             try:
-                fd = os.open(self.path, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o644)
+                # never through a link: the lock is written (and emptied) in place
+                fd = os.open(self.path, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC | os.O_NOFOLLOW, 0o644)
             except OSError as exc:
+                if exc.errno == errno.ELOOP:
+                    raise ConfigError(self.name, f"{show_path(self.path)} is a symbolic link; vsme writes its lock "
+                                                 "only into a file of its own: remove the link, or choose another "
+                                                 "--out") from None
                 raise ConfigError(self.name, f"cannot create the lock file {show_path(self.path)} "
                                              f"({describe_os_error(exc)})") from None
+            why = _not_ours(fd)
+            if why:
+                os.close(fd)
+                raise ConfigError(self.name, f"{show_path(self.path)} {why}, so it is not a lock vsme wrote; nothing "
+                                             "was changed: move it away, or choose another --out")
             try:
                 fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
             except OSError as exc:

@@ -126,9 +126,12 @@ def _progress(total: int, initial: int, enabled: bool) -> Progress:
     return bar
 
 
-def _ours(name: str) -> bool:
-    """A name vsme itself puts in a campaign directory before its manifest exists."""
-    return name in (store.CHUNK_DIR, LOCK_FILE) or (name.startswith(".") and ".tmp" in name)
+def _ours(p: Path) -> bool:
+    """What vsme itself puts in a campaign directory before its manifest exists: the
+    chunk directory, the lock (whose content :class:`~vsme.campaign.lock.CampaignLock`
+    checks) and temporaries proven vsme's (:func:`~vsme.campaign.store.is_temporary`)."""
+    return (p.name == store.CHUNK_DIR and p.is_dir() and not p.is_symlink()) or p.name == LOCK_FILE \
+        or store.is_temporary(p)
 
 
 def _precheck(out: Path, resume: bool) -> None:
@@ -144,7 +147,7 @@ def _precheck(out: Path, resume: bool) -> None:
                                            "or choose another --out")
             return
         _refuse_orphans(out)
-        if any(not _ours(p.name) for p in out.iterdir()):
+        if any(not _ours(p) for p in out.iterdir()):
             raise ConfigError("--out", f"{show_path(out)} is not empty and holds no campaign; choose a new or empty "
                                        "directory")
     except OSError as exc:
@@ -341,9 +344,17 @@ def _run_locked(cfg: Config, data: dict[str, Any], identity: dict[str, Any], *, 
     done: set[tuple[int, int]] = set()
     for a, b, p in store.iter_chunk_files(out):
         if (a, b) not in wanted:
-            if (a, b) in old_grid:  # the manifest's own chunk, superseded by the extension
-                p.unlink()
-                _note(f"removed {p.name}: the campaign grew from {manifest['seeks']} to {seeks} seeks")
+            if (a, b) in old_grid:  # the manifest's chunk, superseded by the extension
+                # removed only when proven the manifest's own: listed there and verified against its checksum
+                # (a file of that name that is not, whatever it is, is named and left alone)
+                chk = store.validate_chunk(p, a, b, schema, expected=recorded.get(p.name)) \
+                    if p.name in recorded else store.ChunkCheck(False, "not listed in the manifest")
+                if chk.ok:
+                    p.unlink()
+                    _note(f"removed {p.name}: the campaign grew from {manifest['seeks']} to {seeks} seeks")
+                else:
+                    _note(f"left {p.name} alone: the campaign grew past it, but it is {chk.reason}, so it is not "
+                          "proven the campaign's own chunk")
             else:
                 _note(f"left {p.name} alone: it is not a chunk of this campaign")
             continue

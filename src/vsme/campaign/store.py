@@ -45,7 +45,7 @@ __all__ = [
     "MANIFEST", "CHUNK_DIR", "chunk_ranges", "chunk_path", "arrow_schema", "write_chunk", "validate_chunk",
     "read_chunk", "atomic_write_bytes", "atomic_write_json", "read_manifest", "fingerprint", "campaign_identity",
     "describe_mismatch", "iter_chunk_files", "clean_temporaries", "survey", "Survey", "content_digest", "chunk_digest",
-    "ChunkCheck", "MAX_CHUNK_BYTES", "FIELD_METADATA", "CHUNK_COMPRESSION",
+    "ChunkCheck", "MAX_CHUNK_BYTES", "FIELD_METADATA", "CHUNK_COMPRESSION", "FIGURE_FILES", "is_temporary",
 ]
 
 MANIFEST = "manifest.json"
@@ -99,20 +99,41 @@ def iter_chunk_files(out: Path) -> Iterator[tuple[int, int, Path]]:
     return iter(sorted(found))
 
 
-#: Temporary names vsme writes (:func:`vsme._paths.atomic_write`, :func:`tempfile.mkstemp`
-#: and :func:`tempfile.mkdtemp` add 8 characters of ``[a-z0-9_]``): a file ``.NAME.XXXXXXXX.tmp``,
-#: a write probe ``.write-test-XXXXXXXX``, a figure directory ``.figures-XXXXXXXX``.
-_TMP_FILE_RE = re.compile(r"^\..+\.[a-z0-9_]{8}\.tmp$")
-_PROBE_RE = re.compile(r"^\.write-test-[a-z0-9_]{8}$")
-_FIG_DIR_RE = re.compile(r"^\.figures-[a-z0-9_]{8}$")
-#: Figures the summary and comparison pages draw (``summary_*.png``, ``compare_*.png``).
-_OWN_FIGURE_RE = re.compile(r"^(summary|compare)_[a-z_]+\.png$")
+#: Figures the summary and comparison pages draw (:data:`vsme.campaign.summary.FIGURES`,
+#: :data:`vsme.campaign.compare.FIGURES`; a test keeps the three equal).
+FIGURE_FILES = frozenset({"summary_offtrack_distance.png", "summary_settle_cdf.png", "summary_offtrack_conditions.png",
+                          "summary_failures.png", "summary_offtrack_matrix.png", "compare_bins.png",
+                          "compare_settle_cdf.png", "compare_offtrack_distance.png"})
 #: Files of a campaign directory besides its figures and chunks.
 _OWN_FILES = frozenset({MANIFEST, "campaign.lock", "summary.json", "summary.html", "compare.json", "compare.html"})
+#: Temporary names vsme writes (:func:`vsme._paths.atomic_write`, :func:`tempfile.mkstemp`
+#: and :func:`tempfile.mkdtemp` add 8 characters of ``[a-z0-9_]``): a file ``.NAME.XXXXXXXX.tmp``
+#: of a file vsme writes there (NAME one of its own files, a chunk or a figure), an empty
+#: write probe ``.write-test-XXXXXXXX``, a figure directory ``.figures-XXXXXXXX``. A name
+#: that only looks like one (``.notes.draft001.tmp``) is not vsme's.
+_TMP_FILE_RE = re.compile(r"^\.(.+)\.[a-z0-9_]{8}\.tmp$")
+_PROBE_RE = re.compile(r"^\.write-test-[a-z0-9_]{8}$")
+_FIG_DIR_RE = re.compile(r"^\.figures-[a-z0-9_]{8}$")
+
+
+def _temp_target(name: str) -> str | None:
+    """The file a temporary named ``name`` was to become, ``None`` if it is not a temporary name."""
+    m = _TMP_FILE_RE.match(name)
+    return m.group(1) if m else None
 
 
 def _is_temp_file(p: Path) -> bool:
-    return p.is_file() and not p.is_symlink() and bool(_TMP_FILE_RE.match(p.name) or _PROBE_RE.match(p.name))
+    """A temporary of a write vsme makes into ``p``'s directory, or its empty write probe."""
+    if p.is_symlink() or not p.is_file():
+        return False
+    if _PROBE_RE.match(p.name):
+        return p.stat().st_size == 0  # the probe writes nothing
+    target = _temp_target(p.name)
+    if target is None:
+        return False
+    if p.parent.name == CHUNK_DIR:
+        return bool(_CHUNK_RE.match(target))
+    return target in _OWN_FILES - {"campaign.lock"}
 
 
 def _is_figure_temp_dir(p: Path) -> bool:
@@ -121,10 +142,15 @@ def _is_figure_temp_dir(p: Path) -> bool:
     if not (_FIG_DIR_RE.match(p.name) and p.is_dir() and not p.is_symlink()):
         return False
     for q in p.iterdir():
-        inner = q.name[1:].rsplit(".", 2)[0] if _TMP_FILE_RE.match(q.name) else q.name
-        if q.is_symlink() or not q.is_file() or not _OWN_FIGURE_RE.match(inner):
+        inner = _temp_target(q.name) or q.name
+        if q.is_symlink() or not q.is_file() or inner not in FIGURE_FILES:
             return False
     return True
+
+
+def is_temporary(p: Path) -> bool:
+    """``p`` is proven a temporary of an interrupted vsme writer (:func:`survey`)."""
+    return _is_temp_file(p) or _is_figure_temp_dir(p)
 
 
 @dataclass(frozen=True)
@@ -180,10 +206,10 @@ def survey(out: Path, grid: Iterable[tuple[int, int]] | None = None) -> Survey:
         if not d.is_dir():
             continue
         for p in sorted(d.iterdir()):
-            if _is_temp_file(p) or _is_figure_temp_dir(p):
+            if is_temporary(p):
                 temps.append(p)
             elif d == out and (p.name in _OWN_FILES or p.name == CHUNK_DIR and p.is_dir()
-                               or _OWN_FIGURE_RE.match(p.name) and p.is_file()):
+                               or p.name in FIGURE_FILES and p.is_file()):
                 continue
             elif d != out and (m := _CHUNK_RE.match(p.name)) and p.is_file() and (
                     want is None or (int(m.group(1)), int(m.group(2))) in want):
@@ -222,11 +248,28 @@ def atomic_write_bytes(path: Path, data: bytes, name: str = "--out") -> None:
     atomic_write(path, lambda fh: fh.write(data), name)
 
 
-def publish_figures(out: Path, draw: Callable[[Path], list[dict[str, Any]]], known: Iterable[str]) -> list[
-        dict[str, Any]]:
+def _listed_figures(record: Path) -> set[str]:
+    """The figure files the page record ``record`` (``summary.json``, ``compare.json``)
+    lists: figures an earlier vsme drew there (before :data:`~vsme.report._style.FIGURE_MARK`)."""
+    try:
+        if record.is_symlink() or not record.is_file() or record.stat().st_size > MAX_MANIFEST_BYTES:
+            return set()
+        figs = json.loads(record.read_text(encoding="utf-8")).get("figures", [])
+        return {str(f["file"]) for f in figs if isinstance(f, dict) and "file" in f}
+    except (OSError, UnicodeDecodeError, ValueError, AttributeError, TypeError):
+        return set()
+
+
+def publish_figures(out: Path, draw: Callable[[Path], list[dict[str, Any]]], known: Iterable[str],
+                    record: str, name: str = "--out") -> list[dict[str, Any]]:
     """Draw figures into a temporary directory inside ``out`` and rename each into
     place (a reader never sees half a PNG); figure files of ``known`` that this
     drawing did not produce are removed (stale from an earlier run).
+
+    A file of a ``known`` name already in ``out`` is replaced or removed only when it is
+    proven vsme's: a figure vsme drew (:func:`~vsme.report._style.drawn_by_vsme`) or one
+    that the page record ``out / record`` lists. Anything else there is refused before
+    anything is drawn, and nothing is changed.
 
     Parameters
     ----------
@@ -236,7 +279,25 @@ def publish_figures(out: Path, draw: Callable[[Path], list[dict[str, Any]]], kno
         ``draw(directory) -> [{"file": name, ...}, ...]``.
     known : iterable of str
         Every figure file name the page may have.
+    record : str
+        File name of the page's JSON record in ``out`` (its ``figures``).
+    name : str
+        The option that named ``out`` (for the error).
+
+    Raises
+    ------
+    ConfigError
+        A file of a ``known`` name in ``out`` is not proven vsme's (names ``name``).
     """
+    from ..report._style import drawn_by_vsme
+
+    known = list(known)
+    listed = _listed_figures(out / record)
+    present = [out / k for k in known if (out / k).exists() or (out / k).is_symlink()]
+    alien = [p for p in present if not (drawn_by_vsme(p) or p.name in listed and p.is_file() and not p.is_symlink())]
+    if alien:
+        raise ConfigError(name, f"{show_path(alien[0])} is not a figure vsme drew, and this page writes a figure of "
+                                "that name; nothing was changed: move it away, or choose another " + name)
     tmp = Path(tempfile.mkdtemp(prefix=".figures-", dir=out))
     try:
         figs = draw(tmp)
@@ -245,9 +306,9 @@ def publish_figures(out: Path, draw: Callable[[Path], list[dict[str, Any]]], kno
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     drawn = {fg["file"] for fg in figs}
-    for name in known:
-        if name not in drawn:
-            (out / name).unlink(missing_ok=True)
+    for p in present:
+        if p.name not in drawn:
+            p.unlink(missing_ok=True)
     return figs
 
 
@@ -433,11 +494,12 @@ def read_manifest(out: Path) -> dict[str, Any] | None:
     try:
         with open(p, "rb") as fh:
             raw = fh.read(MAX_MANIFEST_BYTES + 1)
-        if len(raw) > MAX_MANIFEST_BYTES:
-            raise ConfigError("--out", f"{show_path(p)} is larger than {MAX_MANIFEST_BYTES} bytes: not a manifest")
-        m = json.loads(raw.decode("utf-8"))
     except OSError as exc:
         raise ConfigError("--out", f"cannot read {show_path(p)} ({describe_os_error(exc)})") from None
+    if len(raw) > MAX_MANIFEST_BYTES:  # (outside the decoding's try: a ConfigError is a ValueError)
+        raise ConfigError("--out", f"{show_path(p)} is larger than {MAX_MANIFEST_BYTES} bytes: not a manifest")
+    try:
+        m = json.loads(raw.decode("utf-8"))
     except (UnicodeDecodeError, ValueError, RecursionError) as exc:
         why = "nested too deeply" if isinstance(exc, RecursionError) else clip(str(exc), 80)
         raise ConfigError("--out", f"{show_path(p)} is not a readable campaign manifest ({why})") from None

@@ -445,7 +445,7 @@ def write_summary(out: Path, manifest: dict[str, Any]) -> dict[str, Any]:
     """
     out = Path(out)
     col = collect(out, manifest)
-    figs = store.publish_figures(out, lambda d: _draw(col, d), FIGURES.values())
+    figs = store.publish_figures(out, lambda d: _draw(col, d), FIGURES.values(), "summary.json")
     summary = {**col.summary, "figures": figs}
     store.atomic_write_json(out / "summary.json", summary)
     store.atomic_write_bytes(out / "summary.html", render_html(summary).encode())

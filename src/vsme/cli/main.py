@@ -24,7 +24,10 @@ __all__ = ["main", "build_parser", "MAX_LINE"]
 
 #: Longest error line (characters); longer messages are cut.
 MAX_LINE = 1000
-_QUOTED = re.compile(r"'([^']{201,})'")
+#: A quoted value: an opening quote not inside a word, a closing quote not followed by
+#: one (so the quotes of two short values, ``'a': ... ('b')``, never pair up across the text
+#: between them).
+_QUOTED = re.compile(r"(?<![\w'])'([^']{201,})'(?![\w'])")
 
 
 def _one_line(text: str) -> str:

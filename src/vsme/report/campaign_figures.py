@@ -121,8 +121,11 @@ def fig_settle_cdf(series: Sequence[dict[str, Any]], path: Path, *, title: str) 
         never = int(c[~np.isfinite(v)].sum())
         color = "k" if s.get("bold") else _COLORS[i % len(_COLORS)]
         lab = f"{s['label']} (n = {int(n)}" + (f", {never} not settled)" if never else ")")
+        lw = 2.0 if s.get("bold") else 1.1
         if fin.any():
-            ax.step(1e3 * v[fin], cdf[fin], where="post", color=color, lw=2.0 if s.get("bold") else 1.1, label=lab)
+            ax.step(1e3 * v[fin], cdf[fin], where="post", color=color, lw=lw, label=lab)
+        else:  # no seek of the series settled: its legend entry still says so
+            ax.plot([], [], color=color, lw=lw, label=lab)
         if s.get("bold"):
             offsets = ((8, -12), (-8, -14), (-8, 6))
             for j, (name, q) in enumerate(s.get("quantiles", {}).items()):
@@ -140,7 +143,8 @@ def fig_settle_cdf(series: Sequence[dict[str, Any]], path: Path, *, title: str) 
     ax.set_ylabel("share of seeks settled")
     ax.set_title(title, fontsize=10)
     ax.grid(True, which="both", lw=0.3)
-    ax.legend(fontsize=7, loc="upper left")
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=7, loc="upper left")
     _save(fig, path)
 
 
