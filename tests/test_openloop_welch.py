@@ -121,6 +121,41 @@ def test_margins_from_response_on_a_dense_analytic_grid(setup) -> None:
     assert m["phase_crossover_hz"] == pytest.approx(ref["phase_crossover_hz"], rel=1e-3)
 
 
+def test_a_resonance_crossing_near_plus_one_is_no_negative_phase_margin() -> None:
+    # |L| falls through 1 at 100 Hz with the phase at -139.3 deg (a margin of 40.7 deg), and a
+    # resonance touches 1 again at 1 kHz with the phase wound past a full turn (+5.7 deg, L near
+    # +1, 174.3 deg from -1): the smallest margin is the crossover's, as the verdict's rule says
+    f = np.array([50.0, 200.0, 900.0, 1100.0])
+    mag = np.array([2.0, 0.5, 0.5, 2.0])
+    ph = np.radians([-139.3, -139.3, 5.7, 5.7])
+    m = margins_from_response(f, mag * np.exp(1j * ph))
+    assert m["crossover_hz"] == pytest.approx(100.0)
+    assert m["phase_margin_deg"] == pytest.approx(40.7)
+
+
+def test_the_experiment_and_the_verdict_agree_on_a_drive_with_resonances() -> None:
+    """``examples/ieej2.toml`` (the IEEJ benchmark's VCM stage, its resonances above 5 kHz):
+    the reproduce experiment's analytic drive loop has the margins of the design verdict,
+    which ``vsme design`` prints for it (crossover 990 Hz, PM 40.7 deg, GM 8.31 dB, the
+    loop crossing 1 again at 5190 and 5380 Hz)."""
+    from pathlib import Path
+
+    from vsme.config.loader import load_config
+    from vsme.design.margins import loop_margins
+    from vsme.experiments.openloop import _dense, drive_loop
+
+    s = SeekSystem.from_config(load_config(Path(__file__).parents[1] / "examples" / "ieej2.toml"))
+    L = drive_loop(s.design, s.drive)
+    m = _dense(L, 0.5 / s.design.model.Ts)
+    A, B, C, D = (np.asarray(x, dtype=float) for x in (L.A, L.B, L.C, L.D))
+    v = loop_margins((A, B, C, D), s.design.model.Ts, A - B @ np.linalg.solve(np.eye(1) + D, C))
+    assert len(v.crossings_hz) == 3 and v.stable
+    assert m["crossover_hz"] == pytest.approx(v.crossover_hz, rel=1e-5)
+    assert m["phase_margin_deg"] == pytest.approx(v.min_phase_margin_deg, abs=0.01)
+    assert m["phase_margin_deg"] == pytest.approx(40.7, abs=0.05)
+    assert m["gain_margin_db"] == pytest.approx(8.31, abs=0.01)
+
+
 def test_margins_of_a_response_that_never_crosses() -> None:
     f = np.linspace(1, 100, 50)
     m = margins_from_response(f, 0.5 * np.ones(50, complex))

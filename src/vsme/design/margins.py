@@ -29,7 +29,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import brentq, minimize_scalar
 
-__all__ = ["LoopMargins", "LoopResponse", "Resolvent", "state_space_response", "loop_margins"]
+__all__ = ["LoopMargins", "LoopResponse", "Resolvent", "state_space_response", "loop_margins", "crossing_phase_margin"]
 
 Array = NDArray[np.float64]
 CArray = NDArray[np.complex128]
@@ -129,7 +129,7 @@ class LoopMargins:
         return {k: getattr(self, k) for k in self.__dataclass_fields__}
 
 
-def _phase_margin(Lc: complex) -> float:
+def crossing_phase_margin(Lc: complex) -> float:
     """``180 - |angle(L)|`` with the angle in ``(-180, 180]`` degrees: the angle of ``L``
     from ``-1`` on the unit circle at a 0 dB crossing, the phase change that would put
     the loop through ``-1`` there (0..180; stability itself is the eigenvalue test)."""
@@ -237,7 +237,7 @@ class LoopResponse:
             fc = brentq(lambda x: math.log(abs(complex(resp(x)))), f[i], f[i + 1], xtol=1e-9 * f[i])
             cross.append(float(fc))
             down.append(bool(lm[i] > lm[i + 1]))
-        pms = [(_phase_margin(complex(resp(fc))), fc) for fc in cross]
+        pms = [(crossing_phase_margin(complex(resp(fc))), fc) for fc in cross]
         first = next((i for i, d in enumerate(down) if d), None)
         im = H.imag
         pcs: list[tuple[float, float]] = []

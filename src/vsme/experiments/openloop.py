@@ -41,6 +41,7 @@ from numpy.typing import NDArray
 from .._errors import ConfigError, ParameterError
 from ..design.analysis import lifted_controller, lifted_plant, to_statespace
 from ..design.core import Design
+from ..design.margins import crossing_phase_margin
 from ..discretise.multirate import multirate_model
 from ..plant.drive import DriveModel
 from ..simulate.seeks import SeekSpec, simulate_seeks
@@ -181,12 +182,6 @@ def response(sys: control.StateSpace, f_hz: Array) -> CArray:
         return np.array([complex(np.squeeze(sys(zi))) for zi in z])
 
 
-def _wrap_neg(ph_deg: Array) -> Array:
-    """Phase in (-360, 0] degrees."""
-    p = np.mod(ph_deg, 360.0)
-    return np.where(p > 0, p - 360.0, p)
-
-
 def margins_from_response(f_hz: Array, L: CArray, mask: Array | None = None) -> dict[str, float | None]:
     """Crossover, phase margin and gain margin of a sampled loop response.
 
@@ -194,9 +189,12 @@ def margins_from_response(f_hz: Array, L: CArray, mask: Array | None = None) -> 
 
     * crossover: the first frequency, ascending over the bins in ``mask``, where ``|L|``
       falls through 1, interpolated linearly in ``log f`` against ``log |L|``;
-    * phase margin: ``180 + angle(L)`` (angle in ``(-360, 0]`` degrees) at every
-      crossing of ``|L| = 1`` from the crossover up (a resonance may touch 1 again);
-      the smallest;
+    * phase margin: ``180 - |angle(L)|`` (angle in ``(-180, 180]`` degrees: the angle
+      of ``L`` from ``-1`` on the unit circle, the verdict's rule,
+      :func:`vsme.design.margins.loop_margins`) at every crossing of ``|L| = 1`` from
+      the crossover up (a resonance may touch 1 again); the smallest. (A crossing
+      whose phase has wound past a full turn, ``L`` near ``+1``, is far from ``-1``:
+      no longer a margin near -180 degrees, as ``180 + angle`` unwrapped would say.)
     * gain margin: ``-20 log10 |L|`` at the negative-real-axis crossings of ``L``
       above the crossover (``Im L`` changes sign with ``Re L < 0``, interpolated); the
       smallest.
@@ -229,7 +227,7 @@ def margins_from_response(f_hz: Array, L: CArray, mask: Array | None = None) -> 
         s = lm[i] / (lm[i] - lm[i + 1])
         fc = float(np.exp(np.log(f[i]) + s * (np.log(f[i + 1]) - np.log(f[i]))))
         Lc = L[i] + s * (L[i + 1] - L[i])
-        pms.append((float(180.0 + _wrap_neg(np.degrees(np.angle(Lc)))), fc))
+        pms.append((crossing_phase_margin(complex(Lc)), fc))
         if i == i0:
             out["crossover_hz"] = fc
     out["phase_margin_deg"] = min(pms)[0]
