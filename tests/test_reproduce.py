@@ -259,7 +259,9 @@ def test_verdicts_against_the_raw_numbers(quick_run) -> None:
     assert holds["random_vsme_below_1pct"] == (rv["off_track_probability"] < 0.01)
     assert holds["random_separated"] == (rv["ci95"][1] < 0.5 * rc["ci95"][0])
     sc, sv = rc["settle_after_reference_s_median"], rv["settle_after_reference_s_median"]
-    assert holds["random_settle_faster"] == (sv is not None and (sc is None or sv < sc))
+    tm = res["random_seek"]["update_s"]  # lower by more than one control update, the settle times' resolution
+    assert tm == pytest.approx(1 / 45000)  # paper Table 1: 15 kHz PES sampling, 3 control updates a sample
+    assert holds["random_settle_faster"] == (sv is not None and (sc is None or sv < sc - tm))
     cn = res["random_seek"]["conditions"]["normal"]["conventional"]
     assert holds["normal_conventional_rare"] == (cn["off_track_probability"] <= 0.01)
     ev = res["every_seek"]
@@ -267,7 +269,7 @@ def test_verdicts_against_the_raw_numbers(quick_run) -> None:
     assert holds["every_seek"] == (min(ps) >= 0.05)
     # the settling finding in the paper's own +-2.5 % window (issue 17)
     fc, fv = rc["fine_settle_after_reference_s_median"], rv["fine_settle_after_reference_s_median"]
-    assert holds["random_settle_faster_fine"] == (fv is not None and (fc is None or fv < fc))
+    assert holds["random_settle_faster_fine"] == (fv is not None and (fc is None or fv < fc - tm))
     # the population: every cell at most 1 % VSME failures and not significantly worse (one-sided exact McNemar 1 %)
     rb = res["robustness"]
     from scipy.stats import binom

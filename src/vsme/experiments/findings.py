@@ -285,16 +285,19 @@ def _random(r: dict[str, Any]) -> list[Finding]:
                    f"{'separated' if r['intervals_separated'] else 'overlap'}",
                    bool(v["ci95"][1] < WELL_BELOW * c["ci95"][0]))]
     sc, sv = c["settle_after_reference_s_median"], v["settle_after_reference_s_median"]
+    # lower by more than one control update, the settle times' resolution (a smaller difference of
+    # the medians is not one a drive could show); an older result without it: any difference
+    res_s = float(r.get("update_s", 0.0))
     out.append(
         Finding(
             "random_settle_faster",
             "Figs. 11-12",
             "settling time reduced with the VSME",
             "in the IEEJ benchmark's +-0.1 track settle window: median settle time after the reference end lower "
-            "with the VSME (never settled counts as infinite)",
+            "with the VSME by more than one control update (never settled counts as infinite)",
             f"median after the reference (+-0.1 track): conventional {_ms(sc)}, VSME {_ms(sv)}; never settled: "
             f"conventional {c['never_settled_fraction']:.1%}, VSME {v['never_settled_fraction']:.1%}",
-            bool(sv is not None and (sc is None or sv < sc)),
+            bool(sv is not None and (sc is None or sv < sc - res_s)),
         )
     )
     fc, fv = c.get("fine_settle_after_reference_s_median"), v.get("fine_settle_after_reference_s_median")
@@ -305,10 +308,11 @@ def _random(r: dict[str, Any]) -> list[Finding]:
             "Figs. 11-12",
             "settling time reduced with the VSME (in the paper's own window)",
             f"in the paper's +-{w * 100:g} % window of a pitch (the hold of its seek-failure test): median time after "
-            "the reference end at which the hold began lower with the VSME (a seek whose hold never began counts "
-            "as infinite; more than half such: no median)",
+            "the reference end at which the hold began lower with the VSME by more than one control update (a seek "
+            "whose hold never began counts as infinite; more than half such: no median)",
             f"median after the reference (+-{w:g} track): conventional {_ms(fc)}, VSME {_ms(fv)}",
-            None if not c.get("fine_settle_available", False) else bool(fv is not None and (fc is None or fv < fc)),
+            None if not c.get("fine_settle_available", False)
+            else bool(fv is not None and (fc is None or fv < fc - res_s)),
         )
     )
     return out

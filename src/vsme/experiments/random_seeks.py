@@ -191,6 +191,8 @@ def run_random(ctx: Context) -> tuple[dict[str, Any], dict[str, Any]]:
                            "law": {"name": "eq42", "gamma": ctx.cfg.vsm.gamma, "delta_tracks": ctx.cfg.vsm.delta,
                                    "lowpass_hz": ctx.cfg.vsm.lowpass_hz},
                            "criterion": failure_criterion(ctx.settings),
+                           # the settle times' resolution: a seek settles at a control update
+                           "update_s": float(ctx.design.model.Tm),
                            "windows_tracks": list(WINDOWS_TRACKS), "conditions": {}}
     traces: dict[str, Any] = {"strip": {}, "settle_after_reference_s": {}, "windows_tracks": list(WINDOWS_TRACKS),
                               "curves": {}}
