@@ -15,6 +15,22 @@ def run(*args: str) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", "vsme", *args], capture_output=True, text=True, timeout=300)
 
 
+def test_law_none_on_the_command_line_is_the_configs_law_none(tmp_path, capsys):
+    """``--law none`` (the integral observer alone, as ``[vsm] law = "none"`` of
+    examples/nss.toml sets it) gives the seek the configuration gives."""
+    cfg = tmp_path / "none.toml"
+    cfg.write_text('[vsm]\nlaw = "none"\n')
+    runs = []
+    for argv in (["seek", "--distance", "8", "--law", "none", "--json"],
+                 ["seek", str(cfg), "--distance", "8", "--json"]):
+        assert main(argv) == 0
+        runs.append(json.loads(capsys.readouterr().out))
+    assert runs[0]["status"] == "ok"
+    assert {k: v for k, v in runs[0].items() if k != "config"} == {k: v for k, v in runs[1].items() if k != "config"}
+    assert main(["seek", "--distance", "8", "--law", "eq41", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["rms_estimation_error_tracks"] != runs[0]["rms_estimation_error_tracks"]
+
+
 @pytest.mark.parametrize("backward", [False, True])
 def test_seek_json_both_estimators(backward, capsys):
     # paper Sec. 3.1, Fig. 8: 8-track seeks with the VCM gain -30 %, forward and backward

@@ -212,15 +212,30 @@ def test_cross_compiles_for_cortex_m(target, tmp_path):
     (["codegen", "{ex}/nss.toml", "--out", "{tmp}/o", "--precision", "float"], "drive.spring_hz"),
     (["codegen", "{ex}/nss.toml", "--out", "{tmp}/o", "--precision", "fixed"], "drive.spring_hz"),
     (["codegen", "{ex}/fpw.toml", "--out", "{tmp}/o", "--precision", "fixed"], "drive: --precision fixed"),
+    # a lag state in the design model: the key that made it (GPK's design model is the actuator's, examples/)
+    (["codegen", "{ex}/gpk.toml", "--out", "{tmp}/o", "--precision", "fixed"], "error: plant.design_model:"),
+    (["seek", "{ex}/gpk.toml", "--distance", "10", "--controller", "c-fixed"], "error: plant.design_model:"),
+    (["codegen", "{md}", "--out", "{tmp}/o", "--precision", "fixed"], "error: estimator.model_delay:"),
 ])
 def test_bad_input_exits_2_with_one_line(argv, key, tmp_path):
     f = tmp_path / "a_file"
     f.write_text("x")
     cfg = tmp_path / "big.toml"
     cfg.write_text("[drive]\nadc_bits = 15\nstroke_tracks = 120000.0\n")
-    p = run(*[a.format(tmp=tmp_path, file=f, cfg=cfg, ex=EXAMPLES) for a in argv])
+    md = tmp_path / "model_delay.toml"
+    md.write_text("[estimator]\nmodel_delay = true\n")
+    p = run(*[a.format(tmp=tmp_path, file=f, cfg=cfg, ex=EXAMPLES, md=md) for a in argv])
     lines = p.stderr.strip().splitlines()
     assert p.returncode == 2 and len(lines) == 1 and key in lines[0], p.stderr
+
+
+def test_codegen_takes_law_none(tmp_path, capsys):
+    """``--law none`` (the integral observer alone, the law examples/nss.toml sets) as
+    ``seek`` and ``follow`` take it: the controller is generated with the law named."""
+    from vsme.cli.main import main
+
+    assert main(["codegen", "--out", str(tmp_path), "--law", "none"]) == 0
+    assert "(double, vsme, law none)" in capsys.readouterr().out
 
 
 def test_codegen_writes_the_files_and_reports_sizes(tmp_path, monkeypatch, capsys):

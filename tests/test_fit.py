@@ -70,6 +70,11 @@ IEEJ_TD = 10e-6
 IEEJ_CONFIG = f"[drive]\ntpi = {IEEJ_TPI!r}\narm_length_m = {IEEJ_ARM!r}\nsampling_hz = 26400.0\nmultirate = 2\n"
 
 
+def _write(path, text: str):
+    path.write_text(text)
+    return path
+
+
 def frequency_response(A, B, C, delay: float, f_hz) -> np.ndarray:
     """``C (j w I - A)^-1 B e^{-j w Td}`` at ``f_hz``, by one linear solve per frequency."""
     s = 2j * np.pi * np.asarray(f_hz)
@@ -184,7 +189,10 @@ def test_the_fragment_loads_and_gives_back_the_fit(name, request, tmp_path):
     d = request.getfixturevalue(name)
     r = d.fit
     text = fit_toml(r, tpi=1e5, arm_length_m=0.05)
-    assert "tpi = 100000, arm_length_m = 0.05" in text
+    assert "[drive]\n# units: rad of pivot angle, tracks converted with this track pitch\ntpi = 100000.0\n" \
+           "arm_length_m = 0.05\n" in text
+    assert DriveModel.from_config(load_config(_write(tmp_path / "alone.toml", text))).track_rad == \
+        pytest.approx(track_pitch_rad(1e5, 0.05), rel=1e-15)  # the track pitch of the conversion, not the preset's
     path = tmp_path / "fitted.toml"
     path.write_text(text)
     drive = DriveModel.from_config(load_config(path))
@@ -193,9 +201,11 @@ def test_the_fragment_loads_and_gives_back_the_fit(name, request, tmp_path):
     A, B, C = drive.linear_model()
     H = frequency_response(A, B, C, drive.delay_s, F_HZ)
     assert np.max(np.abs(H / r.response(F_HZ) - 1)) < 1e-6     # 10 significant digits printed
-    # with the drive's own tpi and arm (after the fragment, in the same [drive] table)
+    # converted with the drive's own tpi and arm, the rest of its [drive] table after the fragment
     if d.config is not None:
-        path.write_text(text + "".join(line + "\n" for line in IEEJ_CONFIG.splitlines()[1:]))
+        own = fit_toml(r, tpi=IEEJ_TPI, arm_length_m=IEEJ_ARM)
+        rest = [line for line in IEEJ_CONFIG.splitlines()[1:] if not line.startswith(("tpi", "arm_length_m"))]
+        path.write_text(own + "".join(line + "\n" for line in rest))
         drive = DriveModel.from_config(load_config(path))
         H = frequency_response(*drive.linear_model(), drive.delay_s, F_HZ) / drive.track_rad
         assert np.max(np.abs(H / d.true_tracks - 1)) < 0.02
@@ -227,6 +237,11 @@ def test_cli_json_and_plot(ieej, capsys, tmp_path):
     assert len(obj["std_errors"]["modes"]) == len(obj["modes"])
     drive = tomllib.loads(obj["toml"])["drive"]
     assert drive["vcm_gain"] == pytest.approx(r.vcm_gain, rel=1e-9) and len(drive["modes"]) == 6
+    # the output alone is the fitted drive, its track pitch (the config's, not the preset's) included
+    assert drive["tpi"] == obj["tpi"] and drive["arm_length_m"] == obj["arm_length_m"]
+    fitted, given = tmp_path / "fitted.toml", load_config(ieej.config)
+    fitted.write_text(obj["toml"])
+    assert load_config(fitted).drive.tpi == given.drive.tpi and load_config(fitted).drive.arm_length_m == IEEJ_ARM
 
 
 def _small(tmp_path, spring=(0.0, 0.0), modes=(), name="small.csv", n=400):
@@ -264,7 +279,8 @@ def test_cli_text_is_a_loadable_configuration(tmp_path, capsys):
     assert err == ""
     assert "criterion 1 dB / 5 deg: met" in out and "+-" in out      # the quality, the standard errors
     assert set(tomllib.loads(out)) == {"drive"}
-    assert set(tomllib.loads(out)["drive"]) == {"vcm_gain", "delay_s", "modes"}
+    assert set(tomllib.loads(out)["drive"]) == {"vcm_gain", "delay_s", "modes", "tpi", "arm_length_m"}
+    assert tomllib.loads(out)["drive"]["tpi"] == default_config().drive.tpi  # (no --config: the preset's)
     p = tmp_path / "drive.toml"
     p.write_text(out)
     drive = DriveModel.from_config(load_config(p))
@@ -337,7 +353,7 @@ def test_bad_files_name_the_line(tmp_path, capsys):
     (["--modes", "10"], "--modes", "only 0 resonances could be fitted"),
     (["--plot", "no-such-dir/x.png"], "--plot", "does not exist"),
     (["--plot", "fit.jpg"], "--plot", "must name a .png file"),
-    (["--config", "no-such.toml"], "config", "file not found"),
+    (["--config", "no-such.toml"], "--config", "file not found"),
 ])
 def test_bad_options_are_refused(tmp_path, capsys, monkeypatch, extra, option, words):
     monkeypatch.chdir(tmp_path)

@@ -182,12 +182,12 @@ BAD = [
     (["follow", "--estimator", "kalman"], "--estimator"),
     (["follow", "--law", "eq43"], "--law"),
     (["follow", "--engine", "lanes"], "--engine"),
-    (["follow", BENCH, "--engine", "seek"], "follow.engine"),
+    (["follow", BENCH, "--engine", "seek"], "error: --engine: cannot be seek"),  # the option, not the key it set
     (["follow", "--temperature", "hot"], "--temperature"),
     (["follow", "--case", "0"], "--case"),
     (["follow", "--case", "2"], "--case"),
     (["follow", BENCH, "--case", "10"], "--case"),
-    (["follow", BENCH, "--records", "3"], "follow.records"),
+    (["follow", BENCH, "--records", "3"], "error: --records: the benchmark generator"),
     (["follow", "/nonexistent.toml"], "config"),
     (["follow", "--plot", "x.jpg"], "--plot"),
 ]
@@ -264,3 +264,17 @@ def test_welch_sensitivity_against_the_analytic_one(config):
     use = (f > 0) & (analytic > 0.1)
     assert use.sum() > 200
     np.testing.assert_allclose(measured[use], analytic[use], rtol=0.05)
+
+
+def test_margins_are_in_the_text_output_as_in_the_json(capsys):
+    """``--margins`` on the benchmark's dual-stage drive (examples/ieej-benchmark-vsme.toml):
+    the text table prints each stage's margins, the very numbers ``--json`` carries."""
+    vsme_bench = str(ref.EXAMPLE.with_name("ieej-benchmark-vsme.toml"))
+    j = follow_json(vsme_bench, "--case", "9", "--margins", "--no-budget", capsys=capsys)["cases"][0]["margins"]
+    assert set(j) == {"all", "secondary", "vcm"}
+    assert main(["follow", vsme_bench, "--case", "9", "--margins", "--no-budget"]) == 0
+    text = capsys.readouterr().out
+    (row,) = [ln for ln in text.splitlines() if ln.strip().startswith("9  all ")]
+    for stage, m in j.items():
+        assert (f"{stage} {m['crossover_hz']:.0f} Hz, PM {m['phase_margin_deg']:.1f} deg, "
+                f"GM {m['gain_margin_db']:.2f} dB, |1+L| >= {m['modulus_margin']:.3f}") in row, row

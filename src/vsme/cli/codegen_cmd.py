@@ -37,7 +37,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--name", default="vsme_ctrl", metavar="PREFIX", help="C prefix of the files and names (default vsme_ctrl)"
     )
     p.add_argument("--estimator", default="vsme", help="conventional or vsme (default vsme)")
-    p.add_argument("--law", default=None, help="eq41 or eq42 (default: the config's [vsm] law)")
+    p.add_argument("--law", default=None, help="eq41, eq42 or none (the integral observer without the "
+                                               "discontinuous term; default: the config's [vsm] law)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(handler=run)
 
@@ -56,8 +57,8 @@ def _check(args: argparse.Namespace) -> None:
     check_prefix(args.name, "--name")
     if args.estimator not in ("conventional", "vsme"):
         raise ParameterError("--estimator", f"must be conventional or vsme, got {shorten(args.estimator)}")
-    if args.law is not None and args.law not in ("eq41", "eq42"):
-        raise ParameterError("--law", f"must be eq41 or eq42, got {shorten(args.law)}")
+    if args.law is not None and args.law not in ("eq41", "eq42", "none"):
+        raise ParameterError("--law", f"must be eq41, eq42 or none, got {shorten(args.law)}")
 
 
 def verify(out: Path, prefix: str, precision: str) -> dict[str, Any]:

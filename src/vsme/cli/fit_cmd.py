@@ -196,7 +196,12 @@ def run(args: argparse.Namespace) -> int:
     from ..plant.drive import track_pitch_rad
     from ..plant.fit import CRITERION_DB, CRITERION_DEG, fit_modal, fit_toml, read_frf
 
-    cfg = load_config(args.config)
+    try:
+        cfg = load_config(args.config)
+    except ConfigError as exc:
+        if exc.name != "config":
+            raise
+        raise ConfigError("--config", exc.reason) from None  # the file is this command's option
     tpi, arm = float(cfg.drive.tpi), float(cfg.drive.arm_length_m)
     track_rad = track_pitch_rad(tpi, arm)
     f, H = read_frf(args.frf)

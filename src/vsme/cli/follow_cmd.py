@@ -87,7 +87,15 @@ def follow_results(args: argparse.Namespace) -> dict[str, Any]:
     follow = {k: v for k, v in (("records", args.records), ("engine", args.engine)) if v is not None}
     if follow:
         cfg = cfg.with_overrides(follow=follow)
-    fs = FollowSystem.from_config(cfg, estimator=args.estimator, law=args.law, temperature=args.temperature)
+    try:
+        fs = FollowSystem.from_config(cfg, estimator=args.estimator, law=args.law, temperature=args.temperature)
+    except ParameterError as exc:
+        # a value the command line set is named by its option, not by the key it overrode
+        given = {"follow.records": args.records, "follow.engine": args.engine,
+                 "disturbance.generator": args.generator, "disturbance.seed": args.seed}
+        if given.get(exc.name) is not None:
+            raise type(exc)("--" + exc.name.split(".", 1)[1], exc.reason) from None
+        raise
     cases = args.case
     if cases is not None and max(cases) > len(fs.cases):
         raise ParameterError("--case", f"the configuration has {len(fs.cases)} case(s), got {max(cases)}")
@@ -137,7 +145,22 @@ def _table(out: dict[str, Any]) -> str:
         for c in out["cases"]:
             parts = [f"{k} {_fmt(v['simulated_pct'])} / {_fmt(v['analytic_pct'])}" for k, v in c["budget"].items()]
             lines.append(f"{c['case']:>4}  " + ";  ".join(parts))
+    if any(c.get("margins") for c in out["cases"]):
+        lines.append("margins (all: the whole loop; secondary: that stage alone; vcm: the VCM stage with the "
+                     "secondary loop closed): crossover, phase and gain margin, least |1 + L|")
+        for c in out["cases"]:
+            parts = [f"{stage} {_margin_text(m)}" for stage, m in (c.get("margins") or {}).items()]
+            lines.append(f"{c['case']:>4}  " + (";  ".join(parts) if parts else "-"))
     return "\n".join(lines)
+
+
+def _margin_text(m: dict[str, Any]) -> str:
+    """One loop's margins as the table prints them."""
+    if not m.get("stable", True):
+        return "unstable"
+    fc = m.get("crossover_hz")
+    return (f"{_fmt(fc, '.0f')} Hz, PM {_fmt(m.get('phase_margin_deg'), '.1f')} deg, "
+            f"GM {_fmt(m.get('gain_margin_db'), '.2f')} dB, |1+L| >= {_fmt(m.get('modulus_margin'), '.3f')}")
 
 
 def run(args: argparse.Namespace) -> int:

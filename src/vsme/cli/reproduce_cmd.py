@@ -20,7 +20,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                        description="Run the paper's experiments (Figs. 4-12) on the simulated drive and write "
                                    "DIR/report.html, DIR/report.md, the figures and DIR/results.json.")
     p.add_argument("config", nargs="?", help="TOML configuration (default: built-in preset)")
-    p.add_argument("--quick", action="store_true", help="fewer seeks and shorter records, same experiments (< 2 min)")
+    p.add_argument("--quick", action="store_true",
+                   help="fewer seeks and shorter records, same experiments (a few minutes)")
     p.add_argument("--out", default="out/reproduce", metavar="DIR", help="output directory (default: out/reproduce)")
     p.add_argument("--recalibrate", action="store_true",
                    help="redo the special-scale calibration, the delta rule and the gamma tuning first")

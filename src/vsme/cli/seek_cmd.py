@@ -28,7 +28,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--distance", type=float, required=True, metavar="TRACKS", help="seek distance (tracks, >= 0)")
     p.add_argument("--backward", action="store_true", help="seek toward the inner/negative direction")
     p.add_argument("--estimator", default="vsme", help="conventional or vsme (default vsme)")
-    p.add_argument("--law", default=None, help="eq41 or eq42 (default: the config's [vsm] law, eq42)")
+    p.add_argument("--law", default=None, help="eq41, eq42 or none (the integral observer without the "
+                                               "discontinuous term; default: the config's [vsm] law, eq42)")
     p.add_argument("--gain-factor", "--gain-scale", dest="gain_factor", type=float, default=None,
                    help="actual/nominal VCM gain (default: [drive] gain_factor)")
     p.add_argument("--temperature", default=None, help="normal or special (default: [drive] temperature)")
@@ -49,8 +50,8 @@ def _check(args: argparse.Namespace) -> None:
         raise ParameterError("--distance", f"must be a finite number of tracks >= 0, got {args.distance!r}")
     if args.estimator not in ("conventional", "vsme"):
         raise ParameterError("--estimator", f"must be conventional or vsme, got {shorten(args.estimator)}")
-    if args.law is not None and args.law not in ("eq41", "eq42"):
-        raise ParameterError("--law", f"must be eq41 or eq42, got {shorten(args.law)}")
+    if args.law is not None and args.law not in ("eq41", "eq42", "none"):
+        raise ParameterError("--law", f"must be eq41, eq42 or none, got {shorten(args.law)}")
     if args.gain_factor is not None and (not math.isfinite(args.gain_factor) or args.gain_factor <= 0):
         raise ParameterError("--gain-factor", f"must be > 0, got {args.gain_factor!r}")
     if args.temperature is not None and args.temperature not in ("normal", "special"):

@@ -62,7 +62,9 @@ def design_fixed(spec: ControllerSpec, ext: Extremes) -> FixedDesign:
     configuration key when a format cannot hold the design)."""
     check_translation(spec, "fixed")
     if spec.has_lag:
-        raise ParameterError("estimator.model_delay", "--precision fixed does not generate a design whose third state "
+        # the key that made the lag state: a modelled delay, else the actuator's design model
+        key = "estimator.model_delay" if spec.model_delay_s > 0.0 else "plant.design_model"
+        raise ParameterError(key, "--precision fixed does not generate a design whose third state "
                              "takes the reference current (the modelled delay's lag state, or the actuator's output of "
                              "[plant] design_model = \"actuator\"); use --precision double or float")
     s = spec.scalar

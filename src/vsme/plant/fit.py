@@ -425,9 +425,10 @@ def fit_toml(result: FitResult, *, tpi: float | None = None, arm_length_m: float
 
     ``vcm_gain``, ``delay_s``, ``modes`` (``[]`` when no resonance was fitted, so that
     the preset's table is not used) and, when fitted, ``spring_hz`` and
-    ``spring_damping``. ``tpi`` and ``arm_length_m``, when given, are named in a
-    comment (the response was converted from tracks with them; they are not keys of
-    the fragment, so that it can be pasted into a configuration that sets them).
+    ``spring_damping``. ``tpi`` and ``arm_length_m``, when given (the response was
+    converted from tracks with them), are keys too: the track pitch they make is part
+    of the fitted drive, so the output loaded alone is that drive (pasted into a
+    configuration that sets them as well, TOML refuses the repeated key, loudly).
 
     Examples
     --------
@@ -449,10 +450,11 @@ def fit_toml(result: FitResult, *, tpi: float | None = None, arm_length_m: float
              f"{r.band_hz[0]:g}-{r.band_hz[1]:g} Hz",
              f"# largest error {r.max_mag_error_db:.3g} dB / {r.max_phase_error_deg:.3g} deg (criterion "
              f"{CRITERION_DB:g} dB / {CRITERION_DEG:g} deg: {verdict}); RMS relative error {100 * r.rms_error:.3g} %"]
+    lines.append("[drive]")
     if tpi is not None and arm_length_m is not None:
-        lines.append(f"# units: rad of pivot angle; tracks converted with tpi = {tpi:g}, arm_length_m = "
-                     f"{arm_length_m:g}")
-    lines += ["[drive]", f"vcm_gain = {_num(r.vcm_gain)}", f"delay_s = {_num(r.delay_s)}"]
+        lines += ["# units: rad of pivot angle, tracks converted with this track pitch",
+                  f"tpi = {float(tpi)!r}", f"arm_length_m = {float(arm_length_m)!r}"]  # exact
+    lines += [f"vcm_gain = {_num(r.vcm_gain)}", f"delay_s = {_num(r.delay_s)}"]
     if r.has_spring:
         lines += [f"spring_hz = {_num(r.spring_hz)}", f"spring_damping = {_num(r.spring_damping)}"]
     if r.modes:
