@@ -160,7 +160,11 @@ def test_plot_writes_png(tmp_path, capsys):
     png = tmp_path / "follow.png"
     assert main(["follow", "--records", "2", "--plot", str(png)]) == 0
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    assert "pes_noise" in capsys.readouterr().out
+    text = capsys.readouterr().out
+    assert "pes_noise" in text and text.rstrip().endswith(f"plot: {png}")  # the path, as vsme seek prints it
+    # without the budget the third panel says so (the figure is still drawn)
+    assert main(["follow", "--records", "2", "--no-budget", "--plot", str(png)]) == 0
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and f"plot: {png}" in capsys.readouterr().out
 
 
 def test_interval():
@@ -188,6 +192,9 @@ BAD = [
     (["follow", "--case", "2"], "--case"),
     (["follow", BENCH, "--case", "10"], "--case"),
     (["follow", BENCH, "--records", "3"], "error: --records: the benchmark generator"),
+    # the benchmark's own controller ([controller] kind = "user"): vsme's design options do not apply
+    (["follow", BENCH, "--estimator", "conventional"], "error: --estimator: chooses in vsme's design"),
+    (["follow", BENCH, "--law", "eq41"], "error: --law: chooses in vsme's design"),
     (["follow", "/nonexistent.toml"], "config"),
     (["follow", "--plot", "x.jpg"], "--plot"),
 ]
@@ -278,3 +285,18 @@ def test_margins_are_in_the_text_output_as_in_the_json(capsys):
     for stage, m in j.items():
         assert (f"{stage} {m['crossover_hz']:.0f} Hz, PM {m['phase_margin_deg']:.1f} deg, "
                 f"GM {m['gain_margin_db']:.2f} dB, |1+L| >= {m['modulus_margin']:.3f}") in row, row
+
+
+def test_a_negative_quantisers_share_is_explained_in_the_text():
+    from vsme.cli.follow_cmd import _table
+
+    case = {"case": 1, "name": "nominal", "status": "ok", "three_sigma_pct": 0.685, "interval_pct": None,
+            "three_sigma_pes_pct": 1.63, "max_secondary_stroke_m": None, "peak_current_a": 0.03,
+            "budget": {"pes_noise": {"simulated_pct": 0.621, "analytic_pct": 0.617},
+                       "quantisers": {"simulated_pct": -0.015, "analytic_pct": None}}}
+    out = {"controller": "vsme", "engine": "seek", "generator": "vsme", "seed": 0, "records": 2, "duration_s": 1.0,
+           "settle_s": 0.1, "cases": [case]}
+    text = _table(out)
+    assert "quantisers -0.015 / -" in text and "negative where quantising lowers the PES variance" in text
+    case["budget"]["quantisers"]["simulated_pct"] = 0.015
+    assert "negative where" not in _table(out)

@@ -150,3 +150,29 @@ def test_tune_with_the_integral_pole(tmp_path):
     assert res.reproduce.integral_hz == 100.0
     assert 50.0 <= res.report["candidates"][1]["integral_hz"] <= 200.0
     assert (tmp_path / "tune.json").exists()
+
+
+def test_the_progress_names_the_design_of_the_candidates_before_the_seeks(tmp_path, monkeypatch):
+    # every candidate's system is designed on every cell before the first seek (minutes on a
+    # large population): the progress says so instead of standing at 0 seeks
+    import vsme.campaign.tune as tune_module
+    from vsme._progress import Progress
+
+    events: list[tuple[str, object]] = []
+
+    class Recorder(Progress):
+        def stage(self, name: str) -> None:
+            events.append(("stage", name))
+            super().stage(name)
+
+        def update(self, n: float = 1) -> None:
+            events.append(("update", n))
+            super().update(n)
+
+    monkeypatch.setattr(tune_module, "Progress", Recorder)
+    cfg = parse_config({**POOR, "population": {"distance_max_tracks": 2000.0}, "tune": {"candidates": 2}})
+    tune(cfg, budget=300, seed=0, workers=1, out=tmp_path, progress=True)
+    stages = [(i, e[1]) for i, e in enumerate(events) if e[0] == "stage"]
+    first_update = next(i for i, e in enumerate(events) if e[0] == "update")
+    assert stages[0][1].startswith("designing 3 candidates on ") and stages[0][0] < first_update
+    assert stages[1][1] == "seeks" and stages[1][0] < first_update

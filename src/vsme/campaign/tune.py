@@ -445,7 +445,10 @@ def tune(
     bk = make_backend(workers, scheduler, scheduler_timeout) if backend is None else backend
     bar = Progress("tune", total=search + 2 * v, unit="seek", quiet=not progress)  # a bar, or lines in a log
     try:
+        # every candidate's system is designed on every cell before the first seek: say so
+        bar.stage(f"designing {len(cands)} candidates on {ncell} cells")
         obj = DriveObjective(cfg, cands, seed, bk, progress=bar.update)
+        bar.stage("seeks")
         quantile = float(cfg.design_population.quantile)
         hv = successive_halving(len(cands), obj, search, eta=int(cfg.tune.eta), alpha=float(cfg.tune.alpha),
                                 quantile=quantile, cost=ncell)

@@ -29,7 +29,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                                                              "records)")
     p.add_argument("--seed", type=int, default=None, help="seed of the disturbances (default: [disturbance] seed)")
     p.add_argument("--generator", default=None, help="vsme or benchmark (default: [disturbance] generator)")
-    p.add_argument("--estimator", default="vsme", help="vsme's design of the VCM stage: conventional or vsme")
+    p.add_argument("--estimator", default=None,
+                   help="vsme's design of the VCM stage: conventional or vsme (default: vsme)")
     p.add_argument("--law", default=None, help="eq41, eq42 or none (the integral observer without the "
                                                "discontinuous term; default: the config's [vsm] law)")
     p.add_argument("--engine", default=None, help="seek (the simulated drive: discontinuous term, quantisers, "
@@ -53,7 +54,7 @@ def _check(args: argparse.Namespace) -> None:
         raise ParameterError("--seed", f"must be in 0 .. 2**63 - 1, got {shorten(args.seed)}")
     if args.generator is not None and args.generator not in ("vsme", "benchmark"):
         raise ParameterError("--generator", f"must be vsme or benchmark, got {shorten(args.generator)}")
-    if args.estimator not in ("conventional", "vsme"):
+    if args.estimator is not None and args.estimator not in ("conventional", "vsme"):
         raise ParameterError("--estimator", f"must be conventional or vsme, got {shorten(args.estimator)}")
     if args.law is not None and args.law not in ("eq41", "eq42", "none"):
         raise ParameterError("--law", f"must be eq41, eq42 or none, got {shorten(args.law)}")
@@ -88,7 +89,8 @@ def follow_results(args: argparse.Namespace) -> dict[str, Any]:
     if follow:
         cfg = cfg.with_overrides(follow=follow)
     try:
-        fs = FollowSystem.from_config(cfg, estimator=args.estimator, law=args.law, temperature=args.temperature)
+        fs = FollowSystem.from_config(cfg, estimator=args.estimator or "vsme", law=args.law,
+                                      temperature=args.temperature)
     except ParameterError as exc:
         # a value the command line set is named by its option, not by the key it overrode
         given = {"follow.records": args.records, "follow.engine": args.engine,
@@ -96,6 +98,11 @@ def follow_results(args: argparse.Namespace) -> dict[str, Any]:
         if given.get(exc.name) is not None:
             raise type(exc)("--" + exc.name.split(".", 1)[1], exc.reason) from None
         raise
+    if fs.kind != "vsme":  # options of vsme's own design: the user's controller has no such choice
+        for opt, value in (("--estimator", args.estimator), ("--law", args.law)):
+            if value is not None:
+                raise ParameterError(opt, "chooses in vsme's design of the VCM stage ([controller] kind = "
+                                          "\"vsme\"); this configuration's controller is the user's")
     cases = args.case
     if cases is not None and max(cases) > len(fs.cases):
         raise ParameterError("--case", f"the configuration has {len(fs.cases)} case(s), got {max(cases)}")
@@ -109,7 +116,7 @@ def follow_results(args: argparse.Namespace) -> dict[str, Any]:
                          progress=bar.update)
     result = {
         "config": args.config, "controller": fs.kind, "engine": fs.engine,
-        "estimator": args.estimator if fs.kind == "vsme" else None,
+        "estimator": (args.estimator or "vsme") if fs.kind == "vsme" else None,
         "law": fs.seek.vsm.law if fs.seek is not None else None,
         "generator": fs.disturbances.generator, "seed": fs.disturbances.seed,
         "records": fs.settings.records, "duration_s": fs.settings.duration_s, "settle_s": fs.settings.settle_s,
@@ -128,6 +135,8 @@ def _fmt(x: float | None, spec: str = ".3f") -> str:
 
 
 def _table(out: dict[str, Any]) -> str:
+    from ..simulate.follow import QUANTISERS
+
     lines = [f"track following: {out['controller']} controller on the {out['engine']} engine, generator "
              f"{out['generator']} (seed {out['seed']}), "
              f"{out['records']} record(s) of {out['duration_s']:g} s (first {out['settle_s']:g} s dropped)",
@@ -145,6 +154,10 @@ def _table(out: dict[str, Any]) -> str:
         for c in out["cases"]:
             parts = [f"{k} {_fmt(v['simulated_pct'])} / {_fmt(v['analytic_pct'])}" for k, v in c["budget"].items()]
             lines.append(f"{c['case']:>4}  " + ";  ".join(parts))
+        if any((c["budget"].get(QUANTISERS) or {}).get("simulated_pct") is not None
+               and c["budget"][QUANTISERS]["simulated_pct"] < 0 for c in out["cases"]):
+            lines.append(f"      ({QUANTISERS}: the signed 3-sigma of the variance the DAC and PES quantisers add; "
+                         "negative where quantising lowers the PES variance)")
     if any(c.get("margins") for c in out["cases"]):
         lines.append("margins (all: the whole loop; secondary: that stage alone; vcm: the VCM stage with the "
                      "secondary loop closed): crossover, phase and gain margin, least |1 + L|")
@@ -169,5 +182,5 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         sys.stdout.write(json.dumps(out, allow_nan=False) + "\n")
     else:
-        sys.stdout.write(_table(out) + "\n")
+        sys.stdout.write(_table(out) + ("" if args.plot is None else f"\nplot: {args.plot}") + "\n")
     return 0

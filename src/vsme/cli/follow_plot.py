@@ -51,7 +51,11 @@ def plot_follow(fs: Any, out: dict[str, Any], path: str) -> None:
     ax[2].set_xticks(np.arange(len(names)) + 0.4 - width / 2)
     ax[2].set_xticklabels(names, fontsize=8)
     ax[2].set_ylabel("3-sigma (% track), source alone")
-    if cases:
+    if not names:  # run with --no-budget: say so rather than draw empty axes
+        ax[2].set_axis_off()
+        ax[2].text(0.5, 0.5, "no budget (run without --no-budget for each source's 3-sigma)",
+                   transform=ax[2].transAxes, ha="center", va="center", fontsize=9)
+    elif cases:
         ax[2].legend(loc="best", fontsize=6, ncol=2)
     for a in ax:
         a.grid(True, alpha=0.3)
