@@ -21,6 +21,7 @@ from typing import Any
 from .._errors import ParameterError
 from .._validate import shorten
 from ..codegen.spec import PRECISIONS, check_prefix
+from ..config.control import check_law
 
 __all__ = ["register", "run", "config_fingerprint"]
 
@@ -57,8 +58,7 @@ def _check(args: argparse.Namespace) -> None:
     check_prefix(args.name, "--name")
     if args.estimator not in ("conventional", "vsme"):
         raise ParameterError("--estimator", f"must be conventional or vsme, got {shorten(args.estimator)}")
-    if args.law is not None and args.law not in ("eq41", "eq42", "none"):
-        raise ParameterError("--law", f"must be eq41, eq42 or none, got {shorten(args.law)}")
+    check_law(args.law)
 
 
 def verify(out: Path, prefix: str, precision: str) -> dict[str, Any]:

@@ -11,6 +11,7 @@ from typing import Any
 from .._errors import ParameterError
 from .._paths import output_file
 from .._validate import shorten
+from ..config.control import check_law
 from ..config.follow import FOLLOW_ENGINES as ENGINES
 from .seek_cmd import MAX_SEED
 
@@ -56,8 +57,7 @@ def _check(args: argparse.Namespace) -> None:
         raise ParameterError("--generator", f"must be vsme or benchmark, got {shorten(args.generator)}")
     if args.estimator is not None and args.estimator not in ("conventional", "vsme"):
         raise ParameterError("--estimator", f"must be conventional or vsme, got {shorten(args.estimator)}")
-    if args.law is not None and args.law not in ("eq41", "eq42", "none"):
-        raise ParameterError("--law", f"must be eq41, eq42 or none, got {shorten(args.law)}")
+    check_law(args.law)
     if args.engine is not None and args.engine not in ENGINES:
         raise ParameterError("--engine", f"must be {', '.join(ENGINES[:-1])} or {ENGINES[-1]}, got "
                                          f"{shorten(args.engine)}")

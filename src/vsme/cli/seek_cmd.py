@@ -12,6 +12,7 @@ from .._errors import ParameterError, SimulationError
 from .._paths import atomic_write, output_file
 from .._validate import shorten
 from ..codegen.spec import CONTROLLERS
+from ..config.control import check_law
 from ..simulate.status import SeekStatus
 
 __all__ = ["register", "run", "MAX_SEED", "seek_status", "STATUS_LEGEND"]
@@ -50,8 +51,7 @@ def _check(args: argparse.Namespace) -> None:
         raise ParameterError("--distance", f"must be a finite number of tracks >= 0, got {args.distance!r}")
     if args.estimator not in ("conventional", "vsme"):
         raise ParameterError("--estimator", f"must be conventional or vsme, got {shorten(args.estimator)}")
-    if args.law is not None and args.law not in ("eq41", "eq42", "none"):
-        raise ParameterError("--law", f"must be eq41, eq42 or none, got {shorten(args.law)}")
+    check_law(args.law)
     if args.gain_factor is not None and (not math.isfinite(args.gain_factor) or args.gain_factor <= 0):
         raise ParameterError("--gain-factor", f"must be > 0, got {args.gain_factor!r}")
     if args.temperature is not None and args.temperature not in ("normal", "special"):

@@ -3,9 +3,23 @@ specifications (Sec. 3.1) and the discontinuous term (Eqs. 41-42)."""
 
 from __future__ import annotations
 
+from typing import Any
+
+from .._errors import ParameterError
+from .._validate import shorten
 from .keys import Key, Section, choice, flag, number, numbers, poles, table
 
-__all__ = ["ESTIMATOR", "REGULATOR", "VSM", "NOTCH", "ANALYSIS"]
+__all__ = ["ESTIMATOR", "REGULATOR", "VSM", "NOTCH", "ANALYSIS", "LAWS", "check_law"]
+
+#: The discontinuous-term laws (``[vsm] law``, the commands' ``--law``): Eq. 42, Eq. 41,
+#: or none (the integral observer alone).
+LAWS = ("eq42", "eq41", "none")
+
+
+def check_law(value: Any, name: str = "--law") -> None:
+    """Refuse (``ParameterError`` naming ``name``) a ``value`` that is not ``None`` or one of :data:`LAWS`."""
+    if value is not None and value not in LAWS:
+        raise ParameterError(name, f"must be eq41, eq42 or none, got {shorten(str(value))}")
 
 ESTIMATOR: Section = {
     "bandwidth_hz": Key("str_or_float", 3000.0, "Butterworth radius of the proportional part (Hz), Sec. 3.1; auto: the "
@@ -32,7 +46,7 @@ REGULATOR: Section = {
 VSM: Section = {
     "law": choice("eq42", "discontinuous-term law of every command (seek, campaign, tune, reproduce's random seeks, "
                           "codegen): eq42 (gamma |zhat|, the paper's random seeks), eq41 (gain uncertainty) or none",
-                  ("eq42", "eq41", "none")),
+                  LAWS),
     "gain_uncertainty": number(0.3, "|Kr - Kf|_max / Kf of Eq. 41", lo=0.0, hi=10.0),
     "gamma": number(0.0, "gamma of Eq. 42 (dimensionless)", lo=0.0, hi=1e3),
     "delta": number(0.005, "saturation width delta of Eqs. 41-42, in tracks of output error", lo=0, lo_open=True),
